@@ -1,0 +1,1 @@
+//! hilltop-body (placeholder; see its issue).

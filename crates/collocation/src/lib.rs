@@ -1,0 +1,1 @@
+//! hilltop-collocation (placeholder; see its issue).

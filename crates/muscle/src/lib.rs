@@ -1,0 +1,1 @@
+//! hilltop-muscle (placeholder; see its issue).

@@ -1,0 +1,3 @@
+fn main() {
+    println!("hilltop {}", env!("CARGO_PKG_VERSION"));
+}
