@@ -1,0 +1,1 @@
+//! hilltop-sim: ODE integrators for forward simulation (see issue 7).
