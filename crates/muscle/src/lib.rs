@@ -26,6 +26,7 @@ pub mod energetics;
 mod error;
 pub mod force_length;
 pub mod force_velocity;
+pub mod library;
 
 mod model;
 mod muscle;
