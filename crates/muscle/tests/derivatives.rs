@@ -227,7 +227,7 @@ proptest! {
                                     d_sec, tau_act: Some(0.015), ..MuscleParams::DEFAULT };
         let m = Muscle::new(params, model).unwrap();
         // muscle length puts the SEC at the given strain (away from its slack branch point)
-        let lm = params.l_slack * (1.0 + strain) + m.sec_length(l, 0.0) * -1.0;
+        let lm = params.l_slack * (1.0 + strain) + -m.sec_length(l, 0.0);
         // stay off the branch points of the piecewise curves
         let (ha, hb) = params.hill_constants();
         let (nu1, _, _) = force_velocity::mclean_constants(ha, hb, params.cecc, params.delta);

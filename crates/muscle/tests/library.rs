@@ -53,7 +53,7 @@ fn gait10dof18musc_soleus_and_vasti() {
 fn rajagopal2016_entries() {
     // Rajagopal2016_muscles.csv: vaslat_r 5148.7672131147601 N, 0.0994 m, 0.22060128483460301 m, 0.25286729 rad
     let p = library::get("rajagopal2016/vaslat_r").unwrap();
-    assert!(close(p.f_max, 5148.7672131147601, 1e-12));
+    assert!(close(p.f_max, 5_148.767_213_114_76, 1e-12));
     assert!(close(p.l_opt, 0.0994, 1e-12) && close(p.l_slack, 0.220601284834603, 1e-12));
     assert!(close(p.pennation_opt, 0.25286729, 1e-12));
     // glmin2_r has zero pennation; left-side muscles are not listed
