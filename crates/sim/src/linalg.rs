@@ -1,0 +1,175 @@
+//! Dense LU factorization with partial pivoting, in place, for the real and complex Newton
+//! matrices of Radau5 (sizes of a few dozen states: a hand-written kernel keeps the factors in
+//! preallocated storage and avoids per-step allocation).
+
+use std::ops::{Add, Div, Mul, Sub};
+
+use nalgebra::Complex;
+
+/// Scalars the LU works on: `f64` and `Complex<f64>`.
+pub(crate) trait LuScalar:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    const ZERO: Self;
+    /// Size used for pivot selection.
+    fn magnitude(self) -> f64;
+}
+
+impl LuScalar for f64 {
+    const ZERO: Self = 0.0;
+    #[inline]
+    fn magnitude(self) -> f64 {
+        self.abs()
+    }
+}
+
+impl LuScalar for Complex<f64> {
+    const ZERO: Self = Complex { re: 0.0, im: 0.0 };
+    #[inline]
+    fn magnitude(self) -> f64 {
+        self.re.abs() + self.im.abs()
+    }
+}
+
+/// The factorization was stopped by a zero (or non-finite) pivot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Singular;
+
+/// Row-major n×n matrix and its LU factors (overwritten in place).
+#[derive(Debug, Clone)]
+pub(crate) struct Lu<T> {
+    n: usize,
+    a: Vec<T>,
+    piv: Vec<usize>,
+}
+
+impl<T: LuScalar> Lu<T> {
+    pub fn new(n: usize) -> Self {
+        Self {
+            n,
+            a: vec![T::ZERO; n * n],
+            piv: vec![0; n],
+        }
+    }
+
+    /// Entry (i, j) of the matrix before `factor`.
+    #[inline]
+    pub fn set(&mut self, i: usize, j: usize, v: T) {
+        self.a[i * self.n + j] = v;
+    }
+
+    /// Factors P A = L U in place.
+    pub fn factor(&mut self) -> Result<(), Singular> {
+        let n = self.n;
+        let a = &mut self.a;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = a[k * n + k].magnitude();
+            for i in k + 1..n {
+                let m = a[i * n + k].magnitude();
+                if m > best {
+                    best = m;
+                    p = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return Err(Singular);
+            }
+            self.piv[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(k * n + j, p * n + j);
+                }
+            }
+            let pivot = a[k * n + k];
+            for i in k + 1..n {
+                let l = a[i * n + k] / pivot;
+                a[i * n + k] = l;
+                if l.magnitude() != 0.0 {
+                    for j in k + 1..n {
+                        a[i * n + j] = a[i * n + j] - l * a[k * n + j];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves A x = b in place (after a successful `factor`).
+    pub fn solve(&self, b: &mut [T]) {
+        let n = self.n;
+        let a = &self.a;
+        for k in 0..n {
+            b.swap(k, self.piv[k]);
+        }
+        for i in 1..n {
+            let mut s = b[i];
+            for j in 0..i {
+                s = s - a[i * n + j] * b[j];
+            }
+            b[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for j in i + 1..n {
+                s = s - a[i * n + j] * b[j];
+            }
+            b[i] = s / a[i * n + i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_real_and_complex_systems_needing_pivoting() {
+        // A with a zero leading entry (pivoting required); x known, b = A x.
+        let a = [[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 4.0]];
+        let x = [1.0, -2.0, 0.5];
+        let mut lu = Lu::<f64>::new(3);
+        let mut b = [0.0; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                lu.set(i, j, a[i][j]);
+                b[i] += a[i][j] * x[j];
+            }
+        }
+        lu.factor().unwrap();
+        lu.solve(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+
+        let ac = |i: usize, j: usize| Complex::new(a[i][j], (i as f64) - (j as f64) * 0.5);
+        let xc = [
+            Complex::new(1.0, 1.0),
+            Complex::new(0.0, -2.0),
+            Complex::new(3.0, 0.25),
+        ];
+        let mut luc = Lu::<Complex<f64>>::new(3);
+        let mut bc = [Complex::new(0.0, 0.0); 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                luc.set(i, j, ac(i, j));
+                bc[i] += ac(i, j) * xc[j];
+            }
+        }
+        luc.factor().unwrap();
+        luc.solve(&mut bc);
+        for i in 0..3 {
+            assert!((bc[i] - xc[i]).norm() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn reports_singular_matrix() {
+        let mut lu = Lu::<f64>::new(2);
+        lu.set(0, 0, 1.0);
+        lu.set(0, 1, 2.0);
+        lu.set(1, 0, 2.0);
+        lu.set(1, 1, 4.0);
+        assert_eq!(lu.factor(), Err(Singular));
+    }
+}
