@@ -49,7 +49,10 @@ impl CscPattern {
             }
             for k in a..b {
                 if self.rowval[k] >= self.nrows {
-                    return Err(format!("row index {} out of range in column {j}", self.rowval[k]));
+                    return Err(format!(
+                        "row index {} out of range in column {j}",
+                        self.rowval[k]
+                    ));
                 }
                 if k > a && self.rowval[k] <= self.rowval[k - 1] {
                     return Err(format!("row indices not strictly increasing in column {j}"));
