@@ -66,8 +66,14 @@ impl Interpolated {
         if channels == 0 {
             return bad("rows have no channels (expected at least one value per row)".into());
         }
+        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+            return bad(format!(
+                "time of sample {k} is {} (expected finite)",
+                times[k]
+            ));
+        }
         for (k, w) in times.windows(2).enumerate() {
-            if !(w[1] > w[0]) {
+            if w[1] <= w[0] {
                 return bad(format!(
                     "times not strictly increasing at sample {}: {} then {} (expected t_k < t_(k+1))",
                     k + 1,
@@ -75,12 +81,6 @@ impl Interpolated {
                     w[1]
                 ));
             }
-        }
-        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
-            return bad(format!(
-                "time of sample {k} is {} (expected finite)",
-                times[k]
-            ));
         }
         let mut values = Vec::with_capacity(times.len() * channels);
         for (k, row) in rows.iter().enumerate() {

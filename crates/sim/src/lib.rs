@@ -31,6 +31,10 @@
 //! # Ok::<(), hilltop_sim::SimError>(())
 //! ```
 
+// Numerical kernels index several parallel arrays with one loop variable; iterator chains over
+// zipped slices would obscure the formulas.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 mod dopri5;
 mod error;

@@ -1,6 +1,8 @@
 //! Stiff problems: Van der Pol with mu = 1000, Robertson's kinetics to t = 1e5 (and 1e11), and
 //! a linear system with eigenvalues -1, -1000 and -1e4 whose solution is known exactly.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{Robertson, VanDerPol};
@@ -220,7 +222,8 @@ fn robertson_with_finite_difference_jacobian() {
     for i in 0..3 {
         assert!((sol.y_final[i] - ref40[i]).abs() / ref40[i] < 1e-5);
     }
-    assert_eq!(sol.stats.rhs_evals >= 3 * sol.stats.jacobian_evals, true);
+    // Each finite-difference Jacobian costs n = 3 rhs evaluations.
+    assert!(sol.stats.jacobian_evals > 0 && sol.stats.rhs_evals >= 3 * sol.stats.jacobian_evals);
 }
 
 /// y' = A y with A = [[998, 1998, 0], [-999, -1999, 0], [0, 0, -1e4]], y(0) = (1, 0, 1):
