@@ -1,3 +1,14 @@
-fn main() {
-    println!("hilltop {}", env!("CARGO_PKG_VERSION"));
+//! The `hilltop` binary: parse the command line, run, report errors with their causes.
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let cli = hilltop::cli::Cli::parse();
+    match hilltop::cli::run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
