@@ -29,8 +29,8 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct CurvesArgs {
     /// Output directory (created if missing).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "list_muscles")]
+    pub out: Option<PathBuf>,
     /// A muscle of the built-in library, e.g. `gait10dof18musc/soleus_r` (or an unambiguous
     /// muscle name such as `soleus`).
     #[arg(long, value_name = "NAME", conflicts_with = "params")]
@@ -57,13 +57,16 @@ fn curves(args: CurvesArgs) -> Result<()> {
         }
         return Ok(());
     }
+    let Some(out) = args.out else {
+        anyhow::bail!("--out DIR is required");
+    };
     let inputs = CurveInputs::from_args(args.muscle.as_deref(), args.params.as_deref())?;
-    let files = write_curves(&args.out, &inputs)?;
+    let files = write_curves(&out, &inputs)?;
     println!(
         "hilltop curves ({}): wrote {} files to {}",
         inputs.label,
         files.len(),
-        args.out.display()
+        out.display()
     );
     for f in files {
         println!("  {}", f.display());

@@ -246,7 +246,9 @@ fn render_panel(s: &mut String, p: &Panel, x0: f64, y0: f64, w: f64, h: f64) {
 
     let _ = writeln!(s, r#"<g>"#);
     // no font metrics: estimate bold 13 px text at 0.62 em per character and shrink long titles
-    let title_size = (13.0f64).min((w - 8.0) / (0.62 * p.title.chars().count().max(1) as f64)).max(7.0);
+    let title_size = (13.0f64)
+        .min((w - 8.0) / (0.62 * p.title.chars().count().max(1) as f64))
+        .max(7.0);
     let _ = writeln!(
         s,
         r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-size="{title_size:.1}" font-weight="bold">{}</text>"#,

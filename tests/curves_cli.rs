@@ -285,3 +285,21 @@ fn bad_input_gives_clear_errors() {
     // nothing was written by the failed runs
     assert!(!out.exists());
 }
+
+#[test]
+fn list_muscles_prints_the_library() {
+    let r = hilltop(&["curves", "--list-muscles"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let names: Vec<String> = String::from_utf8_lossy(&r.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect();
+    // 9 gait10dof18musc + 40 Rajagopal2016 + 13 Ward 2009 + 8 gait2d right-leg muscles
+    assert_eq!(names.len(), 70);
+    assert!(
+        names.iter().any(|n| n == "gait10dof18musc/soleus_r")
+            && names.iter().any(|n| n == "gait2d/vast")
+    );
+    // without --out or --list-muscles it is a usage error
+    assert_eq!(hilltop(&["curves"]).status.code(), Some(2));
+}
