@@ -178,9 +178,14 @@ fn arm26() {
     write("problems/models/arm26.toml", header, &d);
 }
 
-/// Merges bodies rigidly: (mass, com, Izz about com) in the frame of the first, with each
-/// other body's frame offset (translation, rotation about z) in that frame.
-fn merge(parts: &[(f64, [f64; 2], f64, [f64; 2], f64)]) -> (f64, [f64; 2], f64) {
+/// One body to merge: mass, centre of mass (own frame), Izz about it, frame offset and rotation
+/// in the merged frame.
+type Part = (f64, [f64; 2], f64, [f64; 2], f64);
+/// Which coordinates a polynomial path reads, their fit ranges and the degree.
+type FitSpec = (Vec<&'static str>, Vec<[f64; 2]>, u32);
+
+/// Merges bodies rigidly: (mass, com, Izz about com) in the frame of the first.
+fn merge(parts: &[Part]) -> (f64, [f64; 2], f64) {
     let mut m = 0.0;
     let mut c = [0.0; 2];
     let coms: Vec<[f64; 2]> = parts
@@ -395,7 +400,7 @@ fn gait2d() {
     }
 
     // Muscles.
-    let fit_spec: HashMap<&str, (Vec<&str>, Vec<[f64; 2]>, u32)> = HashMap::from([
+    let fit_spec: HashMap<&str, FitSpec> = HashMap::from([
         (
             "rect_fem",
             (

@@ -137,8 +137,8 @@ impl Model {
                 tau[k] = dot3(&ws.twist[k], &f);
             }
             if let Some(p) = jt.parent {
-                for r in 0..3 {
-                    ws.force[p][r] += f[r];
+                for (acc, fr) in ws.force[p].iter_mut().zip(f) {
+                    *acc += fr;
                 }
             }
         }

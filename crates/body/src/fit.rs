@@ -206,9 +206,9 @@ pub fn fit_polynomial_path(
         a.column_mut(j).scale_mut(1.0 / s);
     }
     let svd = a.svd(true, true);
-    let smax = svd.singular_values.max();
-    let smin = svd.singular_values.min();
-    if !(smin > 1e-12 * smax) {
+    let smax: f64 = svd.singular_values.max();
+    let smin: f64 = svd.singular_values.min();
+    if smin.is_nan() || smin <= 1e-12 * smax {
         return Err(FitError::RankDeficient {
             samples: pts.len(),
             terms: exps.len(),

@@ -9,10 +9,6 @@ use crate::desc::{
 use crate::error::ModelError;
 use crate::spatial::{Pose, Twist, rotation_twist, translation_twist};
 
-/// Most path points of one via-point path (bounds the stack arrays of the allocation-free
-/// path functions).
-pub const MAX_PATH_POINTS: usize = 32;
-
 /// A rigid body of the frozen model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {

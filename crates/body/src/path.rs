@@ -18,7 +18,7 @@
 use num_dual::Dual64;
 
 use crate::Scalar;
-use crate::model::{MAX_PATH_POINTS, Model, Path};
+use crate::model::{Model, Path};
 use crate::spatial::{Pose, point_velocity};
 
 impl Model {
@@ -65,50 +65,44 @@ impl Model {
             }
             Path::ViaPoints { points, .. } => {
                 let n = points.len();
-                // Pass 1: positions in the reference frame.
-                let mut pos: [[T; 3]; MAX_PATH_POINTS] =
-                    [[T::zero(), T::zero(), T::zero()]; MAX_PATH_POINTS];
-                for (i, p) in points.iter().enumerate() {
+                let position = |i: usize| -> [T; 3] {
+                    let p = &points[i];
                     let pose = self.walk_chain(Pose::identity(), &p.chain, q, |_, _| {});
                     let xy = pose.point_f64(p.local);
-                    pos[i] = [xy[0], xy[1], T::from(p.z)];
-                }
-                // Segment unit vectors and total length.
-                let mut unit: [[T; 2]; MAX_PATH_POINTS] = [[T::zero(), T::zero()]; MAX_PATH_POINTS];
+                    [xy[0], xy[1], T::from(p.z)]
+                };
+                // Sliding window over the points: point i weighs u_{i-1} - u_i in Eq. 37, so
+                // each point's chain is walked once for its position and once for its partial
+                // velocities; nothing is stored per point.
                 let mut l = T::zero();
-                for i in 0..n - 1 {
-                    let d = [
-                        pos[i + 1][0] - pos[i][0],
-                        pos[i + 1][1] - pos[i][1],
-                        pos[i + 1][2] - pos[i][2],
-                    ];
-                    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                    l += len;
-                    if len.re() > 0.0 {
-                        unit[i] = [d[0] / len, d[1] / len];
-                    }
-                }
-                // Pass 2: partial velocities (Eq. 37). Point i weighs u_{i-1} - u_i.
+                let mut p_cur = position(0);
+                let mut u_prev = [T::zero(), T::zero()];
                 for (i, p) in points.iter().enumerate() {
-                    if p.chain.is_empty() {
-                        continue;
+                    let mut u_next = [T::zero(), T::zero()];
+                    let mut p_next = p_cur;
+                    if i + 1 < n {
+                        p_next = position(i + 1);
+                        let d = [
+                            p_next[0] - p_cur[0],
+                            p_next[1] - p_cur[1],
+                            p_next[2] - p_cur[2],
+                        ];
+                        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        l += len;
+                        if len.re() > 0.0 {
+                            u_next = [d[0] / len, d[1] / len];
+                        }
                     }
-                    let prev = if i > 0 {
-                        unit[i - 1]
-                    } else {
-                        [T::zero(), T::zero()]
-                    };
-                    let next = if i + 1 < n {
-                        unit[i]
-                    } else {
-                        [T::zero(), T::zero()]
-                    };
-                    let w = [prev[0] - next[0], prev[1] - next[1]];
-                    let xy = [pos[i][0], pos[i][1]];
-                    self.walk_chain(Pose::identity(), &p.chain, q, |k, s| {
-                        let v = point_velocity(&s, xy);
-                        grad(k, w[0] * v[0] + w[1] * v[1]);
-                    });
+                    if !p.chain.is_empty() {
+                        let w = [u_prev[0] - u_next[0], u_prev[1] - u_next[1]];
+                        let xy = [p_cur[0], p_cur[1]];
+                        self.walk_chain(Pose::identity(), &p.chain, q, |k, s| {
+                            let v = point_velocity(&s, xy);
+                            grad(k, w[0] * v[0] + w[1] * v[1]);
+                        });
+                    }
+                    u_prev = u_next;
+                    p_cur = p_next;
                 }
                 l
             }

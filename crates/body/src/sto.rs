@@ -154,7 +154,10 @@ impl StoTable {
     /// Rotational values are converted to radians when the file is `inDegrees=yes`.
     pub fn coordinate_trajectory(&self, model: &Model) -> Result<CoordinateTrajectory, StoError> {
         let time = self.time()?;
-        if time.windows(2).any(|w| !(w[1] > w[0])) {
+        if time
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        {
             return Err(StoError::Parse {
                 line: 0,
                 message: "time column is not strictly increasing".to_string(),

@@ -302,14 +302,11 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 }
             }
             PathDesc::ViaPoints { points } => {
-                if points.len() < 2 || points.len() > crate::model::MAX_PATH_POINTS {
+                if points.len() < 2 {
                     return Err(ModelError::invalid(
                         w("via-point path"),
                         format!("{} points", points.len()),
-                        format!(
-                            "2 to {} points (origin to insertion)",
-                            crate::model::MAX_PATH_POINTS
-                        ),
+                        "at least 2 points (origin and insertion)",
                     ));
                 }
                 for (i, p) in points.iter().enumerate() {

@@ -528,6 +528,14 @@ fn gait2d_simplification_errors_are_as_documented() {
         .find(|s| s.name == "iliopsoas_r")
         .unwrap();
     let k = model.coordinate_index("hip_flexion_r").unwrap();
+    let limit = s
+        .points
+        .iter()
+        .find_map(|p| match &p.kind {
+            osim::PointKind::Conditional(_, r) => Some(r[1]),
+            _ => None,
+        })
+        .unwrap();
     let mut inside: f64 = 0.0;
     let mut near: f64 = 0.0;
     let mut outside: f64 = 0.0;
@@ -536,7 +544,7 @@ fn gait2d_simplification_errors_are_as_documented() {
         q[k] = -1.0 + 3.094 * i as f64 / 100.0;
         let sq = source_q(&model, &q, &[("lumbar", lumbar)], &src.osim);
         let e = (model.muscle_length(m, &q) - s.length(&src.osim, &sq)).abs();
-        if q[k] <= 0.785398 {
+        if q[k] <= limit {
             inside = inside.max(e);
         } else if q[k] <= 1.17 {
             near = near.max(e);

@@ -424,7 +424,7 @@ pub enum PointKind {
     /// Location (x, y, z) = scale * spline(coordinate).
     Moving {
         coordinate: String,
-        splines: [Spline; 3],
+        splines: Box<[Spline; 3]>,
         scale: f64,
     },
 }
@@ -582,7 +582,7 @@ fn moving_point(osim: &str, name: &str) -> PointKind {
         .collect();
     PointKind::Moving {
         coordinate,
-        splines: splines.try_into().unwrap(),
+        splines: Box::new(splines.try_into().unwrap()),
         scale,
     }
 }
