@@ -81,13 +81,17 @@ impl<T: LuScalar> Lu<T> {
                     a.swap(k * n + j, p * n + j);
                 }
             }
-            let pivot = a[k * n + k];
-            for i in k + 1..n {
-                let l = a[i * n + k] / pivot;
-                a[i * n + k] = l;
+            // Eliminate below the pivot, row by row on slices (no bounds checks in the
+            // inner loop).
+            let (upper, lower) = a.split_at_mut((k + 1) * n);
+            let row_k = &upper[k * n..(k + 1) * n];
+            let pivot = row_k[k];
+            for row_i in lower.chunks_exact_mut(n) {
+                let l = row_i[k] / pivot;
+                row_i[k] = l;
                 if l.magnitude() != 0.0 {
-                    for j in k + 1..n {
-                        a[i * n + j] = a[i * n + j] - l * a[k * n + j];
+                    for (x, &r) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                        *x = *x - l * r;
                     }
                 }
             }
@@ -103,18 +107,17 @@ impl<T: LuScalar> Lu<T> {
             b.swap(k, self.piv[k]);
         }
         for i in 1..n {
-            let mut s = b[i];
-            for j in 0..i {
-                s = s - a[i * n + j] * b[j];
-            }
+            let row = &a[i * n..i * n + i];
+            let s = row.iter().zip(&b[..i]).fold(b[i], |s, (&l, &x)| s - l * x);
             b[i] = s;
         }
         for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                s = s - a[i * n + j] * b[j];
-            }
-            b[i] = s / a[i * n + i];
+            let row = &a[i * n..(i + 1) * n];
+            let s = row[i + 1..]
+                .iter()
+                .zip(&b[i + 1..])
+                .fold(b[i], |s, (&u, &x)| s - u * x);
+            b[i] = s / row[i];
         }
     }
 }
