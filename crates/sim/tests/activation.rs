@@ -124,6 +124,10 @@ fn burst_response_matches_exact_solution_to_1e_8() {
                 for (t, y) in sol.t.iter().zip(&sol.y) {
                     worst = worst.max((y[0] - sys.inner().exact(a0, *t)).abs());
                 }
+                eprintln!(
+                    "{method} FT {ft} a0 {a0}: max error {worst:.1e}, {} steps",
+                    sol.stats.accepted
+                );
                 assert!(
                     worst < 1e-8,
                     "{method} FT {ft} a0 {a0}: max error {worst:e}"

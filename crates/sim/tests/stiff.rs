@@ -117,6 +117,7 @@ fn van_der_pol_period_matches_asymptotic_formula() {
     let expected = (3.0 - 2.0 * 2f64.ln()) * mu
         + 3.0 * 2.338107 * mu.powf(-1.0 / 3.0)
         + (2.0 / 3.0) * mu.ln() / mu;
+    eprintln!("van der pol period {period:.4} vs asymptotic {expected:.4}");
     assert!(
         (period - expected).abs() < 0.05,
         "period {period} vs asymptotic {expected}"
@@ -152,6 +153,7 @@ fn robertson_matches_reference_values() {
     for (got, want, t) in [(&sol.y[0], &ref40, 40.0), (&sol.y[1], &ref1e5, 1e5)] {
         for i in 0..3 {
             let rel = (got[i] - want[i]).abs() / want[i];
+            eprintln!("robertson t {t:e} y{}: rel error {rel:.1e}", i + 1);
             assert!(
                 rel < 1e-7,
                 "t {t}: y{} = {:e} vs {:e} (rel {rel:e})",
