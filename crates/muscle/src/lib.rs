@@ -17,6 +17,21 @@
 //!
 //! Units are SI unless stated; the contractile state is the normalized CC length
 //! `l = L_CC / L_o` and its rate `l_dot` [1/s] (= CC velocity in optimal lengths per second).
+//!
+//! ```
+//! use hilltop_muscle::{Muscle, MuscleModel, MuscleParams, library, num_dual::Dual64};
+//!
+//! let params = library::get("gait10dof18musc/soleus_r").unwrap();
+//! let m = Muscle::new(params, MuscleModel::default()).unwrap();
+//! // static equilibrium at half activation, muscle-tendon length 0.30 m
+//! let (a, lm) = (0.5, 0.30);
+//! let l = m.equilibrium_fiber_length(a, lm).unwrap();
+//! assert!(m.contraction_residual(a, l, 0.0, lm, 0.0).abs() < 1e-9);
+//! // the same residual with a dual number gives d(residual)/dl exactly
+//! let md = m.cast::<Dual64>();
+//! let r = md.contraction_residual(a.into(), Dual64::from(l).derivative(), 0.0.into(), lm.into(), 0.0.into());
+//! assert!(r.eps < 0.0); // a longer fiber slackens the tendon
+//! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -42,6 +57,7 @@ pub use model::{
 pub use muscle::Muscle;
 pub use params::MuscleParams;
 
+pub use num_dual;
 pub use num_dual::DualNum;
 
 /// The scalar every differentiable function accepts: `f64` or any `Copy` num-dual number over `f64`

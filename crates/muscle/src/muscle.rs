@@ -168,11 +168,8 @@ impl<T: Scalar> Muscle<T> {
             }
             SecModel::Exponential => sec::force_exponential(l_sec, p.l_slack, p.f_max, p.c0, p.k2),
         };
-        if p.d_sec.re() != 0.0 {
-            elastic + sec::damper_force(p.d_sec, l_sec_dot)
-        } else {
-            elastic
-        }
+        // always added (even at d_sec = 0) so a fitter gets the derivative w.r.t. d_sec
+        elastic + sec::damper_force(p.d_sec, l_sec_dot)
     }
 
     /// Tendon (SEC) force [N] in state `(l, l_dot)` at muscle length `lm` [m] and rate `lm_dot`
@@ -390,7 +387,7 @@ impl Muscle<f64> {
         };
         let lmax = pennation::cc_length_from_projection(lm, p.l_opt, theta) / p.l_opt;
         let step = 0.005;
-        let mut l0 = lmin + 1e-6_f64.max(1e-6 * lmin);
+        let mut l0 = lmin + 1e-6;
         let r0 = r(l0);
         if r0.is_nan() || r0 <= 0.0 {
             return Err(MuscleError::NoEquilibriumLength(format!(

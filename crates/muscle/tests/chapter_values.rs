@@ -172,3 +172,30 @@ fn activation_scaling_factors() {
     };
     assert!(model.validate().is_ok());
 }
+
+/// Eqs. 33-34 with the published 0.506 (Minetti and Alexander 1997): isometric rate
+/// 0.054 a F_o L_o v_max; shortening (negative CC velocity) raises it as the rational function says.
+#[test]
+fn minetti_alexander_rate() {
+    use hilltop_muscle::energetics;
+    let p = MuscleParams::DEFAULT;
+    let m = Muscle::<f64>::default();
+    let scale = p.f_max * p.l_opt * p.vmax; // [W] per unit activation
+    assert!(close(
+        m.metabolic_rate(0.5, 1.0, 0.0),
+        0.5 * scale * 0.054,
+        1e-12
+    ));
+    // shortening at 0.1 v_max (l_dot = -1.2 L_o/s): s = 0.1
+    let phi = (0.054 + 0.506 * 0.1 + 2.46 * 0.01) / (1.0 - 0.113 + 0.128 - 1.64e-3);
+    assert!(close(
+        m.metabolic_rate(1.0, 1.0, -0.1 * p.vmax),
+        scale * phi,
+        1e-12
+    ));
+    assert!(close(energetics::minetti_alexander_phi(0.1), phi, 1e-15));
+    // lengthening at the same speed costs less than shortening
+    assert!(m.metabolic_rate(1.0, 1.0, 0.1 * p.vmax) < m.metabolic_rate(1.0, 1.0, -0.1 * p.vmax));
+    // Eq. 35: shortening (l_dot < 0) adds positive work rate -F l_dot
+    assert_eq!(energetics::first_law(10.0, 500.0, -0.2), 110.0);
+}

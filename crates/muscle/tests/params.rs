@@ -198,3 +198,25 @@ fn second_derivatives_through_the_residual() {
         "HyperDual {mixed} vs FD {fd}"
     );
 }
+
+/// A fitter starting the SEC damping at 0 still gets its derivative: d(residual)/d(D_SEC) equals
+/// the SEC velocity over F_o (Eq. 10 divided by F_o).
+#[test]
+fn damping_derivative_at_zero_damping() {
+    let m = Muscle::new(
+        MuscleParams {
+            d_sec: 0.0,
+            ..MuscleParams::DEFAULT
+        },
+        MuscleModel::default(),
+    )
+    .unwrap();
+    let (l, l_dot, lm, lm_dot) = (1.0, -0.5, 0.31, 0.2);
+    let mut md = m.cast::<Dual64>();
+    md.params.d_sec = Dual64::from_re(0.0).derivative();
+    let d = Dual64::from_re;
+    let r = md.contraction_residual(d(0.5), d(l), d(l_dot), d(lm), d(lm_dot));
+    let expected = m.sec_velocity(l, l_dot, lm_dot) / m.params.f_max;
+    assert!((r.eps - expected).abs() < 1e-15, "{} vs {expected}", r.eps);
+    assert!(expected != 0.0);
+}
