@@ -2,7 +2,7 @@
 //! `y = h`. Every quantity is C-infinity in (q, qd), so force and all its derivatives are
 //! continuous across touchdown.
 //!
-//! * Penetration `delta = h - (c_y - R)` [m], rate `delta' = -v_y` [m/s] of the body point at the
+//! * Penetration `delta = h - (c_y - R)` \[m\], rate `delta' = -v_y` [m/s] of the body point at the
 //!   sphere's lowest point `p = c - (0, R)`; slip speed `v_t = v_x` of that point.
 //! * Smoothed penetration `s = softplus_eps(delta) = eps ln(1 + exp(delta/eps))` (> 0, equal
 //!   to delta within `eps e^(-delta/eps)` once in contact).
@@ -32,7 +32,7 @@ pub fn softplus<T: Scalar>(x: T, width: f64) -> T {
     }
 }
 
-/// Normal force [N] for penetration `delta` [m] and penetration rate `rate` [m/s].
+/// Normal force \[N\] for penetration `delta` \[m\] and penetration rate `rate` [m/s].
 #[inline]
 pub fn normal_force<T: Scalar>(law: &ContactParams, delta: T, rate: T) -> T {
     let s = softplus(delta, law.smoothing);
@@ -45,14 +45,14 @@ pub fn normal_force<T: Scalar>(law: &ContactParams, delta: T, rate: T) -> T {
     elastic * damping
 }
 
-/// Friction force [N] along +x for normal force `normal` [N] and slip speed `slip` [m/s].
+/// Friction force \[N\] along +x for normal force `normal` \[N\] and slip speed `slip` [m/s].
 #[inline]
 pub fn friction_force<T: Scalar>(law: &ContactParams, normal: T, slip: T) -> T {
     let coulomb = (slip * (1.0 / law.transition_velocity)).tanh() * law.friction;
     -normal * (coulomb + slip * law.viscous_friction)
 }
 
-/// Penetration [m] at which the contact carries a static load `load` [N] (closed-form inverse of
+/// Penetration \[m\] at which the contact carries a static load `load` \[N\] (closed-form inverse of
 /// the law at zero rate); `None` for a non-positive load.
 pub fn static_penetration(law: &ContactParams, load: f64) -> Option<f64> {
     if load <= 0.0 || !load.is_finite() {
@@ -67,17 +67,17 @@ pub fn static_penetration(law: &ContactParams, load: f64) -> Option<f64> {
 /// State and force of one contact.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactForce<T> {
-    /// Penetration `delta` [m] (positive into the ground).
+    /// Penetration `delta` \[m\] (positive into the ground).
     pub penetration: T,
     /// Penetration rate [m/s].
     pub penetration_rate: T,
     /// Slip speed of the contact point along x [m/s].
     pub slip_velocity: T,
-    /// Normal (vertical) force on the body [N].
+    /// Normal (vertical) force on the body \[N\].
     pub normal: T,
-    /// Friction (horizontal) force on the body [N].
+    /// Friction (horizontal) force on the body \[N\].
     pub friction: T,
-    /// Point of application (the sphere's lowest point) [m].
+    /// Point of application (the sphere's lowest point) \[m\].
     pub point: [T; 2],
 }
 
@@ -147,8 +147,8 @@ impl Model {
         &self.contacts[c].deps
     }
 
-    /// Generalized force `J_p(q)^T force` of an external force [N] (ground frame) applied at a
-    /// point `local` [m] of `body`, added into `out`.
+    /// Generalized force `J_p(q)^T force` of an external force \[N\] (ground frame) applied at a
+    /// point `local` \[m\] of `body`, added into `out`.
     pub fn add_point_force<T: Scalar>(
         &self,
         body: usize,

@@ -3,8 +3,8 @@
 //!
 //! SI units throughout: m, kg, kg m², rad, N, N m, s. Angles in radians.
 //!
-//! A model file is a TOML document with `[[body]]`, `[[joint]]` (each with `[[joint.coordinate]]`),
-//! `[[muscle]]` (each with a `[muscle.path]`), `[[passive]]`, `[[actuator]]` and `[[contact]]`
+//! A model file is a TOML document with `[\[body\]]`, `[\[joint\]]` (each with `[[joint.coordinate]]`),
+//! `[\[muscle\]]` (each with a `[muscle.path]`), `[\[passive\]]`, `[\[actuator\]]` and `[\[contact\]]`
 //! tables; see `problems/models/*.toml` for complete examples.
 
 use serde::{Deserialize, Serialize};
@@ -31,24 +31,24 @@ pub struct ModelDescription {
     pub description: String,
     /// Gravity vector in the ground frame [m/s²]. Default `[0, -9.81]`.
     pub gravity: [f64; 2],
-    /// Rigid bodies (TOML `[[body]]`).
+    /// Rigid bodies (TOML `[\[body\]]`).
     #[serde(rename = "body")]
     pub bodies: Vec<BodyDesc>,
-    /// Joints, each connecting a parent (a body or `"ground"`) to a child body (TOML `[[joint]]`).
+    /// Joints, each connecting a parent (a body or `"ground"`) to a child body (TOML `[\[joint\]]`).
     /// A joint's parent must be ground or the child of an earlier joint; the coordinates of the
     /// model are the joints' coordinates in this order.
     #[serde(rename = "joint")]
     pub joints: Vec<JointDesc>,
-    /// Muscles (TOML `[[muscle]]`).
+    /// Muscles (TOML `[\[muscle\]]`).
     #[serde(rename = "muscle", skip_serializing_if = "Vec::is_empty")]
     pub muscles: Vec<MuscleDesc>,
-    /// Passive joint moments (TOML `[[passive]]`).
+    /// Passive joint moments (TOML `[\[passive\]]`).
     #[serde(rename = "passive", skip_serializing_if = "Vec::is_empty")]
     pub passive: Vec<PassiveMomentDesc>,
-    /// Ideal torque (or force) actuators (TOML `[[actuator]]`).
+    /// Ideal torque (or force) actuators (TOML `[\[actuator\]]`).
     #[serde(rename = "actuator", skip_serializing_if = "Vec::is_empty")]
     pub actuators: Vec<ActuatorDesc>,
-    /// Ground contact points (TOML `[[contact]]`).
+    /// Ground contact points (TOML `[\[contact\]]`).
     #[serde(rename = "contact", skip_serializing_if = "Vec::is_empty")]
     pub contacts: Vec<ContactDesc>,
 }
@@ -75,9 +75,9 @@ impl Default for ModelDescription {
 pub struct BodyDesc {
     /// Unique name (not `"ground"`).
     pub name: String,
-    /// Mass [kg], >= 0.
+    /// Mass \[kg\], >= 0.
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub com: [f64; 2],
     /// Moment of inertia about the z axis through the centre of mass [kg m²], >= 0.
     pub inertia: f64,
@@ -89,12 +89,12 @@ pub struct BodyDesc {
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum JointType {
-    /// One rotation `q` [rad] about z at the joint centre.
+    /// One rotation `q` \[rad\] about z at the joint centre.
     Revolute,
-    /// One translation `q` [m] along `axis` (a direction in J).
+    /// One translation `q` \[m\] along `axis` (a direction in J).
     Prismatic,
     /// Planar floating joint, three coordinates in this order: translation x, translation y
-    /// (both along the axes of J) [m], then rotation about z [rad] of the translated frame.
+    /// (both along the axes of J) \[m\], then rotation about z \[rad\] of the translated frame.
     Planar,
 }
 
@@ -111,14 +111,14 @@ pub struct JointDesc {
     pub parent: String,
     /// Child body name.
     pub child: String,
-    /// Joint centre in the parent frame [m].
+    /// Joint centre in the parent frame \[m\].
     #[serde(default)]
     pub location: [f64; 2],
-    /// Out-of-plane (z) offset of the child frame from the parent frame [m]. It does not enter the
+    /// Out-of-plane (z) offset of the child frame from the parent frame \[m\]. It does not enter the
     /// dynamics; it keeps 3D muscle path lengths exact (z stays constant under planar motion).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub z_offset: f64,
-    /// Fixed rotation of J relative to the parent frame [rad].
+    /// Fixed rotation of J relative to the parent frame \[rad\].
     #[serde(default, skip_serializing_if = "is_zero")]
     pub orientation: f64,
     /// Prismatic axis in J (normalized on load); required for prismatic joints only.
@@ -157,13 +157,13 @@ pub struct CoordinateDesc {
 pub struct MuscleDesc {
     /// Unique name.
     pub name: String,
-    /// Maximum isometric force `F_o` [N].
+    /// Maximum isometric force `F_o` \[N\].
     pub f_max: f64,
-    /// Optimal fiber (CC) length `L_o` [m].
+    /// Optimal fiber (CC) length `L_o` \[m\].
     pub l_opt: f64,
-    /// Tendon (SEC) slack length `L_u` [m].
+    /// Tendon (SEC) slack length `L_u` \[m\].
     pub l_slack: f64,
-    /// Pennation angle at optimal fiber length [rad].
+    /// Pennation angle at optimal fiber length \[rad\].
     #[serde(default)]
     pub pennation_opt: f64,
     /// Maximum shortening velocity [L_o/s], if the source gives one.
@@ -172,10 +172,10 @@ pub struct MuscleDesc {
     /// Fast-twitch fiber fraction `FT` in [0, 1], if known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ft: Option<f64>,
-    /// Activation time constant [s], if the source gives one.
+    /// Activation time constant \[s\], if the source gives one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tau_act: Option<f64>,
-    /// Deactivation time constant [s], if the source gives one.
+    /// Deactivation time constant \[s\], if the source gives one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tau_deact: Option<f64>,
     /// Tendon strain at `F_o` in the source model [-], if given (information only).
@@ -193,7 +193,7 @@ pub enum PathDesc {
     /// Constant moment arms (first-degree Eq. 38): `L_m = length_at_zero - sum_j r_j q_j`, so that
     /// the moment arm about coordinate j is `r_j` (Eq. 39).
     MomentArms {
-        /// `L_m` at q = 0 [m].
+        /// `L_m` at q = 0 \[m\].
         length_at_zero: f64,
         /// The moment arms.
         arms: Vec<MomentArmDesc>,
@@ -214,7 +214,7 @@ pub enum PathDesc {
 pub struct MomentArmDesc {
     /// Coordinate name.
     pub coordinate: String,
-    /// Moment arm [m] (or [-] for a translational coordinate): positive when the muscle force
+    /// Moment arm \[m\] (or [-] for a translational coordinate): positive when the muscle force
     /// drives the coordinate positive.
     pub r: f64,
 }
@@ -248,13 +248,13 @@ pub struct PolynomialTerm {
 pub struct FitInfo {
     /// Fitted range of each coordinate `[min, max]`.
     pub ranges: Vec<[f64; 2]>,
-    /// RMS length error over the fit grid [m].
+    /// RMS length error over the fit grid \[m\].
     pub rms_length_error: f64,
-    /// Maximum length error over the fit grid [m].
+    /// Maximum length error over the fit grid \[m\].
     pub max_length_error: f64,
-    /// RMS moment-arm error over the fit grid [m].
+    /// RMS moment-arm error over the fit grid \[m\].
     pub rms_moment_arm_error: f64,
-    /// Maximum moment-arm error over the fit grid [m].
+    /// Maximum moment-arm error over the fit grid \[m\].
     pub max_moment_arm_error: f64,
 }
 
@@ -264,9 +264,9 @@ pub struct FitInfo {
 pub struct PathPointDesc {
     /// Body name or `"ground"`.
     pub body: String,
-    /// Location in the body frame [m].
+    /// Location in the body frame \[m\].
     pub location: [f64; 2],
-    /// Out-of-plane coordinate in the body frame [m] (constant under planar motion; it only
+    /// Out-of-plane coordinate in the body frame \[m\] (constant under planar motion; it only
     /// lengthens segments, keeping 3D lengths exact).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub z: f64,
@@ -338,9 +338,9 @@ pub struct ContactDesc {
     pub name: String,
     /// Body name.
     pub body: String,
-    /// Sphere centre in the body frame [m].
+    /// Sphere centre in the body frame \[m\].
     pub location: [f64; 2],
-    /// Sphere radius [m], >= 0.
+    /// Sphere radius \[m\], >= 0.
     #[serde(default)]
     pub radius: f64,
     /// Force law parameters (TOML inline table `law = { stiffness = ..., ... }`); defaults if
@@ -359,7 +359,7 @@ pub struct ContactParams {
     pub exponent: f64,
     /// Hunt-Crossley dissipation `d` [s/m], >= 0. Default 1.
     pub dissipation: f64,
-    /// Softplus width `eps` of the penetration [m], > 0. Default 1e-3.
+    /// Softplus width `eps` of the penetration \[m\], > 0. Default 1e-3.
     pub smoothing: f64,
     /// Softplus width `eta` of the Hunt-Crossley factor [-], > 0. Default 0.01.
     pub rate_smoothing: f64,
@@ -370,7 +370,7 @@ pub struct ContactParams {
     /// Viscous friction `mu_v` [s/m] (force per unit normal force per unit slip speed), >= 0.
     /// Default 0.
     pub viscous_friction: f64,
-    /// Ground height [m]. Default 0.
+    /// Ground height \[m\]. Default 0.
     pub ground_height: f64,
 }
 

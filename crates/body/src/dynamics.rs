@@ -209,7 +209,7 @@ impl Model {
     }
 
     /// The whole implicit residual `M qdd + b - tau_passive - tau_act - sum r F - sum J^T f_c`,
-    /// with one force per muscle [N] (the tendon force acting along the path) in model order.
+    /// with one force per muscle \[N\] (the tendon force acting along the path) in model order.
     #[allow(clippy::too_many_arguments)]
     pub fn residual<T: Scalar>(
         &self,
@@ -358,7 +358,7 @@ impl Model {
         }
     }
 
-    /// Kinetic and potential energy `(T, V)` [J] from the body velocities:
+    /// Kinetic and potential energy `(T, V)` \[J\] from the body velocities:
     /// `T = sum 1/2 m |v_c|^2 + 1/2 I_c w^2`, `V = -sum m g . c` (zero at the ground origin).
     pub fn energy(&self, ws: &mut Workspace<f64>, q: &[f64], qd: &[f64]) -> (f64, f64) {
         check_len("q", q.len(), self.nq());
@@ -378,7 +378,7 @@ impl Model {
         (kinetic, potential)
     }
 
-    /// Whole-body centre of mass position [m].
+    /// Whole-body centre of mass position \[m\].
     pub fn center_of_mass(&self, ws: &mut Workspace<f64>, q: &[f64]) -> [f64; 2] {
         check_len("q", q.len(), self.nq());
         self.forward_pass(ws, q, None, None);

@@ -61,13 +61,13 @@ impl FitSettings {
 /// Errors of a fitted path against its reference geometry, on the evaluation grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
-    /// RMS length error [m].
+    /// RMS length error \[m\].
     pub rms_length_error: f64,
-    /// Maximum length error [m].
+    /// Maximum length error \[m\].
     pub max_length_error: f64,
-    /// RMS moment-arm error over all coordinates [m].
+    /// RMS moment-arm error over all coordinates \[m\].
     pub rms_moment_arm_error: f64,
-    /// Maximum moment-arm error [m].
+    /// Maximum moment-arm error \[m\].
     pub max_moment_arm_error: f64,
     /// Number of fit samples.
     pub fit_samples: usize,

@@ -14,15 +14,15 @@ use crate::spatial::{Pose, Twist, rotation_twist, translation_twist};
 pub struct Body {
     /// Name.
     pub name: String,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub com: [f64; 2],
     /// Moment of inertia about the centre of mass [kg m²].
     pub inertia: f64,
     /// Index of the joint connecting the body to its parent.
     pub parent_joint: usize,
-    /// Out-of-plane coordinate of the body frame (sum of joint `z_offset`s from ground) [m].
+    /// Out-of-plane coordinate of the body frame (sum of joint `z_offset`s from ground) \[m\].
     pub z: f64,
 }
 
@@ -59,7 +59,7 @@ pub struct Coordinate {
     pub range: [f64; 2],
     /// Speed range `[min, max]` (infinite when unbounded).
     pub speed_range: [f64; 2],
-    /// True for rotations [rad], false for translations [m].
+    /// True for rotations \[rad\], false for translations \[m\].
     pub rotational: bool,
     /// Index of the joint that owns the coordinate.
     pub joint: usize,
@@ -70,21 +70,21 @@ pub struct Coordinate {
 /// Plain muscle parameters, as in the model file (see [`MuscleDesc`] for units).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MuscleParameters {
-    /// `F_o` [N].
+    /// `F_o` \[N\].
     pub f_max: f64,
-    /// `L_o` [m].
+    /// `L_o` \[m\].
     pub l_opt: f64,
-    /// `L_u` [m].
+    /// `L_u` \[m\].
     pub l_slack: f64,
-    /// Pennation at `L_o` [rad].
+    /// Pennation at `L_o` \[rad\].
     pub pennation_opt: f64,
     /// `v_max` [L_o/s], if given.
     pub vmax: Option<f64>,
     /// Fast-twitch fraction, if given.
     pub ft: Option<f64>,
-    /// Activation time constant [s], if given.
+    /// Activation time constant \[s\], if given.
     pub tau_act: Option<f64>,
-    /// Deactivation time constant [s], if given.
+    /// Deactivation time constant \[s\], if given.
     pub tau_deact: Option<f64>,
     /// Source tendon strain at `F_o`, if given.
     pub tendon_strain: Option<f64>,
@@ -185,9 +185,9 @@ pub struct Contact {
     pub name: String,
     /// Body index.
     pub body: usize,
-    /// Sphere centre in the body frame [m].
+    /// Sphere centre in the body frame \[m\].
     pub location: [f64; 2],
-    /// Sphere radius [m].
+    /// Sphere radius \[m\].
     pub radius: f64,
     /// Force law.
     pub law: ContactParams,
@@ -602,7 +602,7 @@ impl Model {
         &self.contacts
     }
 
-    /// Total mass [kg].
+    /// Total mass \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }

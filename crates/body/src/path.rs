@@ -109,7 +109,7 @@ impl Model {
         }
     }
 
-    /// Muscle-tendon length `L_m(q)` [m] (Eqs. 36 or 38). Generic, no allocation.
+    /// Muscle-tendon length `L_m(q)` \[m\] (Eqs. 36 or 38). Generic, no allocation.
     pub fn muscle_length<T: Scalar>(&self, m: usize, q: &[T]) -> T {
         self.path_eval(m, q, |_, _| {})
     }
@@ -129,7 +129,7 @@ impl Model {
         self.path_eval(m, q, |k, g| arms[k] -= g)
     }
 
-    /// The muscle's generalized force `tau_j = r_j(q) * force` for a tension `force` [N] along
+    /// The muscle's generalized force `tau_j = r_j(q) * force` for a tension `force` \[N\] along
     /// the path, written into `out` (length nq, zero outside the dependencies).
     pub fn muscle_generalized_force<T: Scalar>(&self, m: usize, q: &[T], force: T, out: &mut [T]) {
         assert_eq!(out.len(), self.nq(), "out must have length nq");

@@ -20,13 +20,13 @@ pub(crate) fn zero3<T: Scalar>() -> [T; 3] {
 /// Pose of a frame: rotation angle and origin, with the angle's cosine and sine cached.
 #[derive(Clone, Copy, Debug)]
 pub struct Pose<T> {
-    /// Rotation about z [rad].
+    /// Rotation about z \[rad\].
     pub angle: T,
     /// cos(angle).
     pub cos: T,
     /// sin(angle).
     pub sin: T,
-    /// Origin [m].
+    /// Origin \[m\].
     pub origin: [T; 2],
 }
 

@@ -213,7 +213,7 @@ fn split(line: &str) -> impl Iterator<Item = &str> {
 /// Reference coordinates on a model's numbering.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateTrajectory {
-    /// Times [s], strictly increasing.
+    /// Times \[s\], strictly increasing.
     pub time: Vec<f64>,
     /// Per model coordinate, its values at each time [rad or m], or `None` if the file has no
     /// column for it.

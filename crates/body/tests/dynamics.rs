@@ -472,3 +472,56 @@ fn description_round_trips_through_toml() {
     let back = ModelDescription::from_toml_str(&text).unwrap();
     assert_eq!(&back, model.description());
 }
+
+/// An external point force maps to generalized forces by J^T f: on the cart-pole, a force F at
+/// the pole tip (0, L) gives Q_x = F_x and Q_theta = (p - o) x F with p - o = (-L sin, L cos).
+#[test]
+fn external_point_force_generalized_forces() {
+    let p = CartPole {
+        cart: 1.0,
+        pole: 0.5,
+        l: 0.4,
+        inertia: 0.01,
+        g: 9.81,
+    };
+    let model = p.model();
+    let (len, theta): (f64, f64) = (0.8, 0.6);
+    let f: [f64; 2] = [3.0, -2.0];
+    let mut out = vec![0.0; 2];
+    model.add_point_force(1, [0.0, len], &[0.2, theta], f, &mut out);
+    let r = [-len * theta.sin(), len * theta.cos()];
+    assert!((out[0] - f[0]).abs() < 1e-14);
+    assert!((out[1] - (r[0] * f[1] - r[1] * f[0])).abs() < 1e-14);
+}
+
+/// A massless, inertia-free chain has a singular mass matrix: forward dynamics says so instead
+/// of returning garbage.
+#[test]
+fn singular_mass_matrix_is_reported() {
+    let text = r#"
+name = "massless"
+[[body]]
+name = "a"
+mass = 0.0
+com = [0.0, 0.0]
+inertia = 0.0
+[[joint]]
+name = "j"
+type = "revolute"
+parent = "ground"
+child = "a"
+[[joint.coordinate]]
+name = "q"
+"#;
+    let model = Model::from_toml_str(text).unwrap();
+    let mut ws = model.workspace::<f64>();
+    let e = model
+        .forward_dynamics(&mut ws, &[0.0], &[0.0], &[1.0])
+        .unwrap_err();
+    assert!(e.to_string().contains("not positive definite"), "{e}");
+    assert!(
+        model
+            .forward_dynamics(&mut ws, &[0.0], &[0.0], &[1.0, 2.0])
+            .is_err()
+    );
+}
