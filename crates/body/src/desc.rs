@@ -3,8 +3,8 @@
 //!
 //! SI units throughout: m, kg, kg m², rad, N, N m, s. Angles in radians.
 //!
-//! A model file is a TOML document with `[\[body\]]`, `[\[joint\]]` (each with `[[joint.coordinate]]`),
-//! `[\[muscle\]]` (each with a `[muscle.path]`), `[\[passive\]]`, `[\[actuator\]]` and `[\[contact\]]`
+//! A model file is a TOML document with `[[body]]`, `[[joint]]` (each with `[[joint.coordinate]]`),
+//! `[[muscle]]` (each with a `[muscle.path]`), `[[passive]]`, `[[actuator]]` and `[[contact]]`
 //! tables; see `problems/models/*.toml` for complete examples.
 
 use serde::{Deserialize, Serialize};
@@ -31,24 +31,24 @@ pub struct ModelDescription {
     pub description: String,
     /// Gravity vector in the ground frame [m/s²]. Default `[0, -9.81]`.
     pub gravity: [f64; 2],
-    /// Rigid bodies (TOML `[\[body\]]`).
+    /// Rigid bodies (TOML `[[body]]`).
     #[serde(rename = "body")]
     pub bodies: Vec<BodyDesc>,
-    /// Joints, each connecting a parent (a body or `"ground"`) to a child body (TOML `[\[joint\]]`).
+    /// Joints, each connecting a parent (a body or `"ground"`) to a child body (TOML `[[joint]]`).
     /// A joint's parent must be ground or the child of an earlier joint; the coordinates of the
     /// model are the joints' coordinates in this order.
     #[serde(rename = "joint")]
     pub joints: Vec<JointDesc>,
-    /// Muscles (TOML `[\[muscle\]]`).
+    /// Muscles (TOML `[[muscle]]`).
     #[serde(rename = "muscle", skip_serializing_if = "Vec::is_empty")]
     pub muscles: Vec<MuscleDesc>,
-    /// Passive joint moments (TOML `[\[passive\]]`).
+    /// Passive joint moments (TOML `[[passive]]`).
     #[serde(rename = "passive", skip_serializing_if = "Vec::is_empty")]
     pub passive: Vec<PassiveMomentDesc>,
-    /// Ideal torque (or force) actuators (TOML `[\[actuator\]]`).
+    /// Ideal torque (or force) actuators (TOML `[[actuator]]`).
     #[serde(rename = "actuator", skip_serializing_if = "Vec::is_empty")]
     pub actuators: Vec<ActuatorDesc>,
-    /// Ground contact points (TOML `[\[contact\]]`).
+    /// Ground contact points (TOML `[[contact]]`).
     #[serde(rename = "contact", skip_serializing_if = "Vec::is_empty")]
     pub contacts: Vec<ContactDesc>,
 }
