@@ -52,7 +52,7 @@ impl<F: FnMut(&IterationInfo) -> ControlFlow<()>> SqpObserver for F {
 /// Prints the iteration table (one line per iteration, header every 20 lines).
 ///
 /// Columns: iteration, objective, constraint violation (unscaled), stationarity, complementarity,
-/// step length, penalty, QP iterations, regularization, flags (`e` elastic QP, `s` second-order
+/// step max-norm, step length, penalty, QP iterations, regularization, flags (`e` elastic QP, `s` second-order
 /// correction).
 pub struct IterationPrinter<W: Write> {
     out: W,
@@ -105,12 +105,13 @@ impl<W: Write> SqpObserver for IterationPrinter<W> {
         );
         let _ = writeln!(
             self.out,
-            "{:>5} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>5} {:>8.1e} {}",
+            "{:>5} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>5} {:>8.1e} {}",
             i.iteration,
             i.objective,
             i.constraint_violation,
             i.stationarity,
             i.complementarity,
+            i.step_norm,
             i.step_length,
             i.penalty,
             i.qp_iterations,

@@ -802,7 +802,19 @@ impl<N: Nlp> SqpSolver<N> {
             qp_iterations += out.iterations as usize;
             *last_qp = Some(out.status);
             let ok = match out.status {
-                QpStatus::Solved | QpStatus::AlmostSolved => true,
+                QpStatus::Solved => true,
+                // Reduced accuracy: Clarabel's equilibration (computed once, at setup) may no
+                // longer fit the data; rebuild once with fresh scaling before accepting it.
+                QpStatus::AlmostSolved
+                | QpStatus::MaxIterations
+                | QpStatus::InsufficientProgress
+                    if !rebuilt =>
+                {
+                    rebuilt = true;
+                    qp.rebuild = true;
+                    continue;
+                }
+                QpStatus::AlmostSolved => true,
                 QpStatus::MaxIterations | QpStatus::InsufficientProgress | QpStatus::MaxTime => {
                     out.r_prim < 1e-6 && out.r_dual < 1e-6
                 }
@@ -1019,6 +1031,8 @@ impl<N: Nlp> SqpSolver<N> {
         let mut delta_last = 0.0f64;
         let mut elastic_mode = false;
         let mut acceptable_count = 0usize;
+        let mut acceptable_ref = f64::INFINITY;
+        let mut delta_bumped = false;
         let mut ls_failures = 0usize;
         let mut tiny_steps = 0usize;
         let mut last = IterationInfo {
@@ -1061,7 +1075,16 @@ impl<N: Nlp> SqpSolver<N> {
             }
             let acceptable = kkt.overall <= s.acceptable_tol
                 && kkt.constraint_violation <= s.acceptable_constr_viol_tol;
-            acceptable_count = if acceptable { acceptable_count + 1 } else { 0 };
+            // Count acceptable iterations that stagnate: a tenfold KKT decrease restarts the
+            // count, so slow but steady (linear) convergence is not cut short.
+            if !acceptable {
+                acceptable_count = 0;
+            } else if acceptable_count == 0 || kkt.overall < 0.1 * acceptable_ref {
+                acceptable_count = 1;
+                acceptable_ref = kkt.overall;
+            } else {
+                acceptable_count += 1;
+            }
             if s.acceptable_iter > 0 && acceptable_count >= s.acceptable_iter {
                 diag.message = format!(
                     "KKT error {:.2e} stayed below acceptable_tol {:.1e} for {} iterations",
@@ -1097,7 +1120,11 @@ impl<N: Nlp> SqpSolver<N> {
                 break SqpStatus::NumericalError;
             }
             let (theta1, _) = self.theta(&self.w.c);
-            let delta_start = if delta_last > 0.0 {
+            // Keep the last delta if it had to be raised (the Hessian is likely still
+            // indefinite there); otherwise try a smaller one.
+            let delta_start = if delta_last > 0.0 && delta_bumped {
+                delta_last
+            } else if delta_last > 0.0 {
                 let d = delta_last * s.regularization_decrease;
                 if d < s.regularization_min { 0.0 } else { d }
             } else {
@@ -1121,6 +1148,7 @@ impl<N: Nlp> SqpSolver<N> {
                     };
                 }
             };
+            delta_bumped = step.delta > delta_start;
             delta_last = step.delta;
             if step.elastic {
                 st.elastic_iterations += 1;
