@@ -124,6 +124,7 @@ fn rnea_matches_double_pendulum_closed_form() {
             }
         }
     }
+    eprintln!("double pendulum: worst relative RNEA error {worst:e}");
     assert!(worst < 1e-10, "worst relative error {worst:e}");
 }
 
@@ -214,6 +215,7 @@ fn rnea_matches_cart_pole_closed_form() {
             }
         }
     }
+    eprintln!("cart-pole: worst relative RNEA error {worst:e}");
     assert!(worst < 1e-10, "worst relative error {worst:e}");
 }
 
@@ -449,6 +451,7 @@ fn passive_double_pendulum_conserves_energy() {
         moved > 0.1 * scale,
         "the pendulum should swing (max KE {moved})"
     );
+    eprintln!("double pendulum RK4: energy drift {worst:e} J over 3 s (scale {scale} J)");
     assert!(
         worst < 1e-8 * scale,
         "energy drift {worst:e} J (scale {scale} J)"

@@ -334,6 +334,10 @@ fn moment_arms_ad_vs_eq37_vs_finite_differences() {
                 }
             }
         }
+        eprintln!(
+            "{name}: moment arms, max |AD - analytic| {:e}, |FD - analytic| {:e}, |Eq.37 - analytic| {:e}",
+            worst[0], worst[1], worst[2]
+        );
         assert!(worst[0] < 1e-12, "{name}: AD vs analytic {:e}", worst[0]);
         assert!(worst[1] < 1e-8, "{name}: FD vs analytic {:e}", worst[1]);
         assert!(
