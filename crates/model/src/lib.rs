@@ -1,0 +1,1 @@
+//! hilltop-model: musculoskeletal models (skeleton + Hill muscles), implicit and explicit forms.
