@@ -233,7 +233,7 @@ mod tests {
         let u = [1.0, 2.0, -1.0, 0.5];
         let uu: f64 = u.iter().map(|x| x * x).sum();
         let k = 4;
-        let mut q = vec![0.0; 16];
+        let mut q = [0.0; 16];
         for i in 0..k {
             for j in 0..k {
                 q[i + j * k] = if i == j { 1.0 } else { 0.0 } - 2.0 * u[i] * u[j] / uu;

@@ -112,6 +112,9 @@
 //! assert!((sol.lambda[0] - 2.0).abs() < 1e-6);
 //! ```
 #![warn(missing_docs)]
+// Index loops mirror the math in this numeric code; `!(a > b)` is used on purpose to treat NaN
+// as failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 mod hessian;
 pub mod nlp;

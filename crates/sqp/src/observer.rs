@@ -81,20 +81,20 @@ impl<W: Write> IterationPrinter<W> {
 impl<W: Write> SqpObserver for IterationPrinter<W> {
     fn observe(&mut self, i: &IterationInfo) -> ControlFlow<()> {
         // Printing is best effort: a closed pipe must not abort the solve.
-        if self.lines % 20 == 0 {
+        if self.lines.is_multiple_of(20) {
             let _ = writeln!(
                 self.out,
-                "{:>5} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>5} {:>8} {}",
+                "{:>5} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>5} {:>8} fl",
                 "iter",
                 "objective",
                 "inf_pr",
                 "inf_du",
                 "compl",
+                "||d||",
                 "alpha",
                 "penalty",
                 "qp_it",
                 "reg",
-                "fl"
             );
         }
         self.lines += 1;

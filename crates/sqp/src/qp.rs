@@ -375,15 +375,17 @@ impl ClarabelQp {
     /// request). Returns the outcome; the solution is read with [`Self::x`] and [`Self::z`].
     pub fn solve(&mut self) -> Result<QpOutcome, String> {
         let mut setup = false;
-        if self.solver.is_none() || self.rebuild {
-            self.build()?;
-            setup = true;
-        } else {
-            let s = self.solver.as_mut().expect("solver built");
-            s.update_P(&self.p).map_err(|e| e.to_string())?;
-            s.update_A(&self.a).map_err(|e| e.to_string())?;
-            s.update_q(&self.q).map_err(|e| e.to_string())?;
-            s.update_b(&self.b).map_err(|e| e.to_string())?;
+        match self.solver.as_mut() {
+            Some(s) if !self.rebuild => {
+                s.update_P(&self.p).map_err(|e| e.to_string())?;
+                s.update_A(&self.a).map_err(|e| e.to_string())?;
+                s.update_q(&self.q).map_err(|e| e.to_string())?;
+                s.update_b(&self.b).map_err(|e| e.to_string())?;
+            }
+            _ => {
+                self.build()?;
+                setup = true;
+            }
         }
         let s = self.solver.as_mut().expect("solver built");
         s.solve();

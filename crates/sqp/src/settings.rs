@@ -127,7 +127,7 @@ impl Default for SqpSettings {
             curvature_threshold: 1e-8,
             bfgs_max_variables: 500,
             penalty_init: 1.0,
-            penalty_max: 1e10,
+            penalty_max: 1e8,
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-12,
@@ -230,7 +230,7 @@ impl SqpSettings {
             return Err(bad("qp_max_iter", 0.0, "at least 1"));
         }
         if let Some(t) = self.time_limit
-            && !(t > 0.0 && !t.is_nan())
+            && (t <= 0.0 || t.is_nan())
         {
             return Err(bad(
                 "time_limit",

@@ -16,6 +16,7 @@
 //! test): HS2, HS16, HS20. Problems not solved to that standard, and why (none dropped
 //! silently): see `UNSOLVED` at the bottom of this file (HS13, HS25, HS37, HS41, HS78, HS108);
 //! each has a test pinning down what happens instead.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -962,7 +963,7 @@ hs!(
     xu = [100.0, 100.0],
     cl = [0.0; 2],
     cu = [INF; 2],
-    fstar = -6961.813_81,
+    fstar = -6_961.813_81,
     f = |x| (x[0] - 10.0).powi(3) + (x[1] - 20.0).powi(3),
     c = |x, c| {
         c[0] = (x[0] - 5.0).powi(2) + (x[1] - 5.0).powi(2) - 100.0;
@@ -1268,7 +1269,7 @@ hs!(
     xu = [INF; 3],
     cl = [0.0],
     cu = [INF],
-    fstar = 6299.842_428,
+    fstar = 6_299.842_428,
     f = |x| x[0] * 5.0
         + x[0].recip() * 50_000.0
         + x[1] * 20.0

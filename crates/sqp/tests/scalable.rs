@@ -1,4 +1,5 @@
 //! Scalable sparse problems with known answers, up to 10^5 variables.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 

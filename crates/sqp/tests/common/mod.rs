@@ -1,6 +1,6 @@
 //! Test helpers: a dense NLP whose derivatives come from num-dual (forward-mode dual and
 //! hyper-dual numbers), and an independent KKT check of a returned solution.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use hilltop_sqp::{CscPattern, EvalError, Nlp, SqpSolution};
 use num_dual::{Dual64, DualNum, HyperDual64};
@@ -8,6 +8,9 @@ use num_dual::{Dual64, DualNum, HyperDual64};
 pub mod scalable;
 
 pub const INF: f64 = f64::INFINITY;
+
+/// Residual function of a least-squares objective `f = sum r_k^2`.
+pub type Residuals = fn(&[Dual64], &mut [Dual64]);
 
 /// Objective at three scalar types (the same generic function instantiated).
 pub struct Funcs {
@@ -29,7 +32,7 @@ pub struct DenseNlp {
     pub cl: Vec<f64>,
     pub cu: Vec<f64>,
     pub funcs: Funcs,
-    pub least_squares: Option<fn(&[Dual64], &mut [Dual64])>,
+    pub least_squares: Option<Residuals>,
     pub n_residuals: usize,
     bx1: Vec<Dual64>,
     bc1: Vec<Dual64>,

@@ -177,7 +177,7 @@ impl Nlp for LqControl {
             for k in pat.colptr[j]..pat.colptr[j + 1] {
                 let row = pat.rowval[k];
                 let step = row / 2;
-                let pos = row % 2 == 0;
+                let pos = row.is_multiple_of(2);
                 values[k] = if j == self.ui(step) {
                     if pos { -h * h / 2.0 } else { -h }
                 } else if j == self.xi(step + 1) || j == self.xi(step + 1) + 1 {

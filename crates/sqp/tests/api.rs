@@ -1,0 +1,437 @@
+//! API behaviour: settings, errors, observers, statuses, Hessian strategies, diagnostics.
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use common::scalable::ChainedRosenbrock;
+use common::{DenseNlp, INF, kkt_check};
+use hilltop_sqp::{
+    HessianStrategy, IterationInfo, IterationPrinter, Multipliers, SqpError, SqpSettings,
+    SqpSolver, SqpStatus,
+};
+use num_dual::DualNum;
+
+/// HS71 (Hock & Schittkowski 1981), f* = 17.0140173.
+fn hs071() -> DenseNlp {
+    let funcs = funcs!(
+        f: |x| x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2],
+        c: |x, c| {
+            c[0] = x[0] * x[1] * x[2] * x[3];
+            c[1] = x[0].powi(2) + x[1].powi(2) + x[2].powi(2) + x[3].powi(2);
+        }
+    );
+    DenseNlp::new(
+        "hs071",
+        4,
+        2,
+        vec![1.0; 4],
+        vec![5.0; 4],
+        vec![25.0, 40.0],
+        vec![INF, 40.0],
+        funcs,
+    )
+}
+const HS071_X0: [f64; 4] = [1.0, 5.0, 5.0, 1.0];
+
+#[test]
+fn settings_default_serde_and_validate() {
+    let s = SqpSettings::default();
+    assert!(s.validate().is_ok());
+    // serde(default): a partial document fills the rest from Default.
+    let t: SqpSettings = toml::from_str("tol = 1e-8\nhessian = \"damped_bfgs\"").unwrap();
+    assert_eq!(t.tol, 1e-8);
+    assert_eq!(t.hessian, HessianStrategy::DampedBfgs);
+    assert_eq!(t.max_iter, s.max_iter);
+    let js = serde_json::to_string(&s).unwrap();
+    assert_eq!(serde_json::from_str::<SqpSettings>(&js).unwrap(), s);
+    assert!(
+        toml::from_str::<SqpSettings>("tolerance = 1").is_err(),
+        "unknown fields are rejected"
+    );
+    let bad = SqpSettings {
+        tol: -1.0,
+        ..SqpSettings::default()
+    };
+    match bad.validate() {
+        Err(SqpError::InvalidSettings { field, .. }) => assert_eq!(field, "tol"),
+        other => panic!("{other:?}"),
+    }
+    let bad = SqpSettings {
+        armijo: 0.7,
+        ..SqpSettings::default()
+    };
+    assert!(SqpSolver::new(hs071(), bad).is_err());
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
+    assert!(matches!(
+        s.solve(&[1.0, 2.0], None),
+        Err(SqpError::InvalidInput { what: "x0", .. })
+    ));
+    assert!(matches!(
+        s.solve(&[1.0, f64::NAN, 1.0, 1.0], None),
+        Err(SqpError::InvalidInput { .. })
+    ));
+    let m = Multipliers {
+        lambda: vec![0.0; 3],
+        bound_multipliers: vec![],
+    };
+    assert!(s.solve(&HS071_X0, Some(&m)).is_err());
+    // Inconsistent bounds.
+    let mut nlp = hs071();
+    nlp.xl[0] = 6.0;
+    let e = SqpSolver::new(nlp, SqpSettings::default()).err().unwrap();
+    assert!(e.to_string().contains("lower <= upper"), "{e}");
+    // Strategy needs something the NLP does not have.
+    let gn = SqpSettings {
+        hessian: HessianStrategy::GaussNewton,
+        ..SqpSettings::default()
+    };
+    assert!(matches!(
+        SqpSolver::new(hs071(), gn),
+        Err(SqpError::StrategyUnavailable { .. })
+    ));
+    let bl = SqpSettings {
+        hessian: HessianStrategy::BlockConvexified,
+        ..SqpSettings::default()
+    };
+    assert!(matches!(
+        SqpSolver::new(hs071(), bl),
+        Err(SqpError::StrategyUnavailable { .. })
+    ));
+}
+
+#[test]
+fn warm_start_with_multipliers_and_nlp_access() {
+    let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
+    let cold = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(cold.status, SqpStatus::Converged);
+    // Restart at the solution with its multipliers: converged at once.
+    let m = Multipliers {
+        lambda: cold.lambda.clone(),
+        bound_multipliers: cold.bound_multipliers.clone(),
+    };
+    let warm = s.solve(&cold.x, Some(&m)).unwrap();
+    assert_eq!(warm.status, SqpStatus::Converged);
+    assert!(warm.stats.iterations <= 1, "{}", warm.stats.iterations);
+    assert!((warm.objective - 17.014_017_3).abs() < 1e-6);
+    assert_eq!(s.nlp().name, "hs071");
+    let nlp = s.into_nlp();
+    assert_eq!(nlp.n, 4);
+}
+
+#[test]
+fn observer_sees_iterations_and_can_stop() {
+    let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
+    let seen = Arc::new(std::sync::Mutex::new(Vec::<IterationInfo>::new()));
+    let log = seen.clone();
+    s.set_observer(move |i: &IterationInfo| {
+        log.lock().unwrap().push(*i);
+        if i.iteration == 2 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::UserStop);
+    let seen = seen.lock().unwrap();
+    assert_eq!(
+        seen.iter().map(|i| i.iteration).collect::<Vec<_>>(),
+        vec![0, 1, 2]
+    );
+    assert!(seen[1].qp_iterations > 0 && seen[1].step_length > 0.0);
+
+    // The printer writes a header and one line per iteration.
+    let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
+    let buf = Arc::new(std::sync::Mutex::new(Vec::<u8>::new()));
+    struct Shared(Arc<std::sync::Mutex<Vec<u8>>>);
+    impl std::io::Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    s.set_observer(IterationPrinter::new(Shared(buf.clone())));
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    let text = String::from_utf8(buf.lock().unwrap().clone()).unwrap();
+    assert!(text.starts_with(" iter"), "{text}");
+    assert_eq!(text.lines().count(), sol.stats.iterations + 2, "{text}");
+}
+
+#[test]
+fn cancel_flag_stops() {
+    let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
+    let flag = Arc::new(AtomicBool::new(true));
+    s.set_cancel_flag(flag.clone());
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::UserStop);
+    flag.store(false, Ordering::Relaxed);
+    assert_eq!(
+        s.solve(&HS071_X0, None).unwrap().status,
+        SqpStatus::Converged
+    );
+}
+
+#[test]
+fn iteration_limit_with_diagnostics() {
+    let settings = SqpSettings {
+        max_iter: 1,
+        ..SqpSettings::default()
+    };
+    let mut s = SqpSolver::new(hs071(), settings).unwrap();
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::IterationLimit);
+    assert!(sol.diagnostics.message.contains("iteration limit"));
+    assert!(sol.diagnostics.last_qp_status.is_some());
+    for v in &sol.diagnostics.most_violated {
+        assert!(v.name.starts_with("hs071 c"), "{}", v.name);
+        assert!(v.violation > 0.0);
+    }
+}
+
+#[test]
+fn damped_bfgs_solves_hs071() {
+    let settings = SqpSettings {
+        hessian: HessianStrategy::DampedBfgs,
+        ..SqpSettings::default()
+    };
+    let mut s = SqpSolver::new(hs071(), settings).unwrap();
+    assert_eq!(s.hessian_strategy(), "damped_bfgs");
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!((sol.objective - 17.014_017_3).abs() < 1e-6);
+    let mut nlp = s.into_nlp();
+    let (pr, du, co, _) = kkt_check(&mut nlp, &sol);
+    assert!(pr < 1e-6 && du < 1e-6 && co < 1e-6);
+}
+
+/// Exponential fit y_k = a exp(b t_k) to data generated with a = 2, b = -0.5 (zero residual, so
+/// the least-squares minimum is exactly (2, -0.5)), with a bound b <= 0.
+fn fit() -> DenseNlp {
+    fn res<T: DualNum<Primitive = f64> + Copy>(x: &[T], r: &mut [T]) {
+        for (k, rk) in r.iter_mut().enumerate() {
+            let t = 0.25 * k as f64;
+            *rk = (x[1] * t).exp() * x[0] - 2.0 * (-0.5 * t).exp();
+        }
+    }
+    let funcs = funcs!(
+        f: |x| {
+            let mut r = vec![x[0] * 0.0; 12];
+            res(x, &mut r);
+            r.iter().map(|v| v.powi(2)).sum()
+        },
+        c: |x, c| {}
+    );
+    let mut nlp = DenseNlp::new(
+        "fit",
+        2,
+        0,
+        vec![-INF, -INF],
+        vec![INF, 0.0],
+        vec![],
+        vec![],
+        funcs,
+    );
+    nlp.least_squares = Some(res::<num_dual::Dual64>);
+    nlp.n_residuals = 12;
+    nlp
+}
+
+#[test]
+fn gauss_newton_fits_exactly() {
+    let settings = SqpSettings {
+        hessian: HessianStrategy::GaussNewton,
+        ..SqpSettings::default()
+    };
+    let mut s = SqpSolver::new(fit(), settings).unwrap();
+    let sol = s.solve(&[1.0, -0.1], None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(
+        (sol.x[0] - 2.0).abs() < 1e-6 && (sol.x[1] + 0.5).abs() < 1e-6,
+        "{:?}",
+        sol.x
+    );
+}
+
+#[test]
+fn block_and_exact_strategies_agree_on_rosenbrock() {
+    for h in [
+        HessianStrategy::Auto,
+        HessianStrategy::BlockConvexified,
+        HessianStrategy::ExactRegularized,
+    ] {
+        let nlp = ChainedRosenbrock { n: 200 };
+        let x0 = nlp.start();
+        let mut s = SqpSolver::new(
+            nlp,
+            SqpSettings {
+                hessian: h,
+                ..SqpSettings::default()
+            },
+        )
+        .unwrap();
+        let expect = if h == HessianStrategy::ExactRegularized {
+            "exact_regularized"
+        } else {
+            "block_convexified"
+        };
+        assert_eq!(s.hessian_strategy(), expect);
+        let sol = s.solve(&x0, None).unwrap();
+        assert_eq!(sol.status, SqpStatus::Converged, "{h:?}");
+        assert!(sol.x.iter().all(|v| (v - 1.0).abs() < 1e-6), "{h:?}");
+    }
+}
+
+#[test]
+fn infeasible_problem_is_locally_infeasible() {
+    // x0 + x1 >= 2 and x0^2 + x1 <= 1 with x0 in [0, 1]: incompatible (x0 + x1 >= 2 forces
+    // x1 >= 1, then x0^2 + x1 <= 1 forces x0 = 0, x1 <= 1, so x0 + x1 <= 1). The elastic QP
+    // is used and the least violation is reached.
+    let funcs =
+        funcs!(f: |x| x[0] * x[1], c: |x, c| { c[0] = x[0] + x[1]; c[1] = x[0].powi(2) + x[1]; });
+    let nlp = DenseNlp::new(
+        "infeasible",
+        2,
+        2,
+        vec![0.0, -INF],
+        vec![1.0, INF],
+        vec![2.0, -INF],
+        vec![INF, 1.0],
+        funcs,
+    );
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    let sol = s.solve(&[0.5, 0.5], None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::LocallyInfeasible,
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(sol.stats.elastic_iterations > 0);
+    assert!(!sol.diagnostics.most_violated.is_empty());
+    assert!(
+        sol.diagnostics.most_violated[0]
+            .name
+            .starts_with("infeasible c")
+    );
+    // Least l1 violation: min (2 - x0 - x1)_+ + (x0^2 + x1 - 1)_+ = 1 - x0 + x0^2 >= 3/4 at x0 = 1/2.
+    let v: f64 = sol
+        .diagnostics
+        .most_violated
+        .iter()
+        .map(|v| v.violation)
+        .sum();
+    assert!((v - 0.75).abs() < 1e-4, "total violation {v}");
+}
+
+/// An objective that fails (EvalError) for x0 > 0.86: min (x0 - 3)^2 s.t. x0 + x0^3/4 <= 1 has
+/// its solution at x0 ~ 0.835; the convex constraint's linearization overshoots it, so a trial
+/// point lands in the failing region and must be backtracked.
+struct Fragile;
+impl hilltop_sqp::Nlp for Fragile {
+    fn num_variables(&self) -> usize {
+        1
+    }
+    fn num_constraints(&self) -> usize {
+        1
+    }
+    fn variable_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        l[0] = -10.0;
+        u[0] = 10.0;
+    }
+    fn constraint_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        l[0] = -INF;
+        u[0] = 1.0;
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, hilltop_sqp::EvalError> {
+        if x[0] > 0.86 {
+            return Err(hilltop_sqp::EvalError("outside the model's domain".into()));
+        }
+        Ok((x[0] - 3.0).powi(2))
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), hilltop_sqp::EvalError> {
+        g[0] = 2.0 * (x[0] - 3.0);
+        Ok(())
+    }
+    fn constraints(&mut self, x: &[f64], c: &mut [f64]) -> Result<(), hilltop_sqp::EvalError> {
+        // Nonlinear in x so that the linearization overshoots: c = x + x^3/4 (c <= 1 at x ~ 0.835).
+        c[0] = x[0] + 0.25 * x[0].powi(3);
+        Ok(())
+    }
+    fn jacobian_pattern(&self) -> hilltop_sqp::CscPattern {
+        hilltop_sqp::CscPattern::from_entries(1, 1, &[(0, 0)])
+    }
+    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), hilltop_sqp::EvalError> {
+        v[0] = 1.0 + 0.75 * x[0].powi(2);
+        Ok(())
+    }
+    fn hessian_pattern(&self) -> hilltop_sqp::CscPattern {
+        hilltop_sqp::CscPattern::from_entries(1, 1, &[(0, 0)])
+    }
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        s: f64,
+        l: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), hilltop_sqp::EvalError> {
+        v[0] = 2.0 * s + l[0] * 1.5 * x[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn eval_error_at_trial_point_backtracks() {
+    let mut s = SqpSolver::new(Fragile, SqpSettings::default()).unwrap();
+    // From x = 0.5 the first linearization allows a step to x ~ 0.896 > 0.86: EvalError.
+    let sol = s.solve(&[0.5], None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    // Solution of x + x^3/4 = 1 (bisection here, independent of the solver).
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if mid + 0.25 * mid.powi(3) > 1.0 {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    assert!((sol.x[0] - lo).abs() < 1e-7, "{} vs {lo}", sol.x[0]);
+    assert!(
+        sol.stats.objective_evals > sol.stats.gradient_evals,
+        "some trial points failed"
+    );
+    // Starting inside the failing region is a NumericalError with a message.
+    let sol = s.solve(&[2.0], None).unwrap();
+    assert_eq!(sol.status, SqpStatus::NumericalError);
+    assert!(
+        sol.diagnostics.message.contains("starting point"),
+        "{}",
+        sol.diagnostics.message
+    );
+}
