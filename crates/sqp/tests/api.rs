@@ -435,3 +435,33 @@ fn eval_error_at_trial_point_backtracks() {
         sol.diagnostics.message
     );
 }
+
+#[test]
+fn unconstrained_without_bounds() {
+    // Rosenbrock from (-1.2, 1): no QP rows at all (Clarabel gets an empty A); x* = (1, 1).
+    let funcs =
+        funcs!(f: |x| (x[1] - x[0].powi(2)).powi(2) * 100.0 + (-x[0] + 1.0).powi(2), c: |x, c| {});
+    let nlp = DenseNlp::new(
+        "rosenbrock",
+        2,
+        0,
+        vec![-INF; 2],
+        vec![INF; 2],
+        vec![],
+        vec![],
+        funcs,
+    );
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    let sol = s.solve(&[-1.2, 1.0], None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(
+        (sol.x[0] - 1.0).abs() < 1e-6 && (sol.x[1] - 1.0).abs() < 1e-6,
+        "{:?}",
+        sol.x
+    );
+}
