@@ -279,12 +279,14 @@ impl MusculoskeletalModel {
 /// A model driven by a control signal: the [`OdeSystem`] `xdot = f(x, u(t))` for hilltop-sim,
 /// with the exact Jacobian of [`MusculoskeletalModel::explicit_jacobian`].
 ///
-/// The signal has one channel per control (excitations, then actuator controls). Pass its
-/// [`Interpolated::breakpoints`] as `tstops` so no step straddles a jump or kink.
+/// The signal has one channel per control (excitations, then actuator controls); `None` holds
+/// every control at zero (e.g. a model without muscles and actuators, for which no signal can
+/// be made). Pass the signal's [`Interpolated::breakpoints`] as `tstops` so no step straddles
+/// a jump or kink.
 #[derive(Debug)]
 pub struct ForwardSystem<'a> {
     model: &'a MusculoskeletalModel,
-    controls: &'a Interpolated,
+    controls: Option<&'a Interpolated>,
     u: Vec<f64>,
     scratch: ExplicitScratch,
 }
@@ -293,11 +295,13 @@ impl<'a> ForwardSystem<'a> {
     /// The system; errors if the signal's channel count is not `n_controls`.
     pub fn new(
         model: &'a MusculoskeletalModel,
-        controls: &'a Interpolated,
+        controls: Option<&'a Interpolated>,
     ) -> Result<Self, crate::SimulationError> {
-        if controls.channels() != model.n_controls() {
+        if let Some(c) = controls
+            && c.channels() != model.n_controls()
+        {
             return Err(crate::SimulationError::ControlChannels {
-                found: controls.channels(),
+                found: c.channels(),
                 expected: model.n_controls(),
             });
         }
@@ -315,9 +319,12 @@ impl<'a> ForwardSystem<'a> {
     }
 
     fn controls_at(&mut self, t: f64) -> Result<(), RhsError> {
-        self.controls
-            .eval(t, &mut self.u)
-            .map_err(|e| RhsError::new(format!("controls: {e}")))
+        match self.controls {
+            Some(c) => c
+                .eval(t, &mut self.u)
+                .map_err(|e| RhsError::new(format!("controls: {e}"))),
+            None => Ok(()),
+        }
     }
 }
 

@@ -25,7 +25,7 @@
 //! // muscle 1 at 30 % excitation, muscle 2 at 5 %, held for 0.2 s
 //! let u = Interpolated::new(vec![0.0], &[vec![0.3, 0.05]], Interpolation::ZeroOrderHold, Extrapolation::Clamp).unwrap();
 //! let start = InitialState::Equilibrium { q: vec![0.0], qd: vec![0.0] };
-//! let r = simulate(&model, &u, &start, &IntegratorSettings::default(), &[0.0, 0.1, 0.2]).unwrap();
+//! let r = simulate(&model, Some(&u), &start, &IntegratorSettings::default(), &[0.0, 0.1, 0.2]).unwrap();
 //! assert!(r.status.is_success());
 //! assert!(r.states[2][0] > 0.0); // the stronger flexor (moment arm +0.04 m) lifts the pendulum
 //! ```

@@ -59,7 +59,8 @@ impl SimulationResult {
 }
 
 /// Integrates the model under `controls` (one channel per control: excitations in [0, 1],
-/// then actuator controls; linear or zero-order hold) from `initial` over the span of `times`
+/// then actuator controls; linear or zero-order hold; `None`: every control zero, e.g. for a
+/// model without muscles and actuators) from `initial` over the span of `times`
 /// (at least two, non-decreasing, `times[0]` is t0), reporting at `times`. The signal's
 /// breakpoints are passed to the integrator as stops.
 ///
@@ -69,7 +70,7 @@ impl SimulationResult {
 /// velocity can balance), never a panic.
 pub fn simulate(
     model: &MusculoskeletalModel,
-    controls: &Interpolated,
+    controls: Option<&Interpolated>,
     initial: &InitialState,
     settings: &IntegratorSettings,
     times: &[f64],
@@ -102,20 +103,28 @@ pub fn simulate(
         )));
     }
     let mut sys = ForwardSystem::new(model, controls)?;
-    for &t in controls.times() {
-        for m in 0..model.n_muscles() {
-            let e = controls.value(t, model.excitation_index(m))?;
-            if !(0.0..=1.0).contains(&e) {
-                return Err(SimulationError::Excitation {
-                    muscle: model.muscle_name(m).to_string(),
-                    t,
-                    value: e,
-                });
+    let eval = |t: f64, u: &mut [f64]| -> Result<(), SimulationError> {
+        match controls {
+            Some(c) => Ok(c.eval(t, u)?),
+            None => Ok(()),
+        }
+    };
+    if let Some(c) = controls {
+        for &t in c.times() {
+            for m in 0..model.n_muscles() {
+                let e = c.value(t, model.excitation_index(m))?;
+                if !(0.0..=1.0).contains(&e) {
+                    return Err(SimulationError::Excitation {
+                        muscle: model.muscle_name(m).to_string(),
+                        t,
+                        value: e,
+                    });
+                }
             }
         }
     }
     let mut u = vec![0.0; model.n_controls()];
-    controls.eval(t0, &mut u)?;
+    eval(t0, &mut u)?;
     let x0 = match initial {
         InitialState::State(x) => x.clone(),
         InitialState::Equilibrium { q, qd } => {
@@ -124,7 +133,8 @@ pub fn simulate(
     };
     model.check_state(&x0)?;
     let tstops: Vec<f64> = controls
-        .breakpoints()
+        .map(|c| c.breakpoints())
+        .unwrap_or_default()
         .into_iter()
         .filter(|&t| t > t0 && t < t_end)
         .collect();
@@ -137,7 +147,7 @@ pub fn simulate(
     let mut muscles = Vec::with_capacity(sol.t.len());
     for (&t, x) in sol.t.iter().zip(&sol.y) {
         let mut u = vec![0.0; model.n_controls()];
-        controls.eval(t, &mut u)?;
+        eval(t, &mut u)?;
         let mut xdot = vec![0.0; n];
         if model.explicit_rhs(x, &u, &mut xdot, &mut scratch).is_err() {
             xdot.fill(f64::NAN);
