@@ -24,8 +24,9 @@
 //! velocity and `qdd0` the f64 accelerations, the derivatives of `l_dot` are those of
 //! `v0 - R(a, l, v0, L_m, L_m') / R_v` (R the contraction residual, `R_v = dR/dl_dot`), and those
 //! of `qdd` are `-M^-1` times the derivatives of the residual `RNEA(q, qd, qdd0) - tau`.
-//! Coordinate columns take one `Dual64` evaluation each; activation and fiber columns only touch
-//! their muscle (its force acts through the f64 moment arms).
+//! Coordinate columns take one `Dual64` evaluation each of RNEA, passive moments and the muscles
+//! and contacts that depend on the coordinate (actuator controls are constant); activation and
+//! fiber columns only touch their muscle (its force acts through the f64 moment arms).
 
 use hilltop_body::Workspace;
 use hilltop_muscle::Muscle;
@@ -53,8 +54,8 @@ pub struct ExplicitScratch {
     muscles_d: Vec<Muscle<Dual64>>,
     qdd_: Vec<Dual64>,
     yd: Vec<Dual64>,
-    act_d: Vec<Dual64>,
-    forces_d: Vec<Dual64>,
+    muscles_of: Vec<Vec<usize>>,
+    contacts_of: Vec<Vec<usize>>,
     tau_d: Vec<Dual64>,
     rnea_d: Vec<Dual64>,
     rv: Vec<f64>,
@@ -83,8 +84,20 @@ impl MusculoskeletalModel {
             muscles_d: self.muscles().iter().map(|m| m.cast()).collect(),
             qdd_: vec![z; nq],
             yd: vec![z; self.n_states()],
-            act_d: vec![z; self.n_actuators()],
-            forces_d: vec![z; nm],
+            muscles_of: (0..nq)
+                .map(|k| {
+                    (0..nm)
+                        .filter(|&m| self.body().muscle_dependencies(m).contains(&k))
+                        .collect()
+                })
+                .collect(),
+            contacts_of: (0..nq)
+                .map(|k| {
+                    (0..self.body().contacts().len())
+                        .filter(|&c| self.body().contact_dependencies(c).contains(&k))
+                        .collect()
+                })
+                .collect(),
             tau_d: vec![z; nq],
             rnea_d: vec![z; nq],
             rv: vec![0.0; nm],
@@ -209,36 +222,53 @@ impl MusculoskeletalModel {
             }
             s.rv[m] = r.eps;
         }
-        for (ad, &v) in s.act_d.iter_mut().zip(&u[nm..]) {
-            *ad = d(v);
-        }
-        // Columns of q and qd: full dual evaluation.
+        // Columns of q and qd: one dual evaluation each, touching only the muscles and
+        // contacts whose dependencies contain the coordinate (and muscles only through qd when
+        // their SEC is damped: otherwise neither L_m' nor the force depends on qd).
         for j in 0..2 * nq {
+            let (k, is_q) = (j % nq, j < nq);
             for (yd, &v) in s.yd.iter_mut().zip(x) {
                 *yd = d(v);
             }
             s.yd[j].eps = 1.0;
             let (qd_, rest) = s.yd.split_at(nq);
             let qdot_ = &rest[..nq];
-            for (m, muscle) in s.muscles_d.iter().enumerate() {
+            body.passive_moments(qd_, qdot_, &mut s.tau_d);
+            for k2 in 0..nq {
+                s.rhs[k2] = s.tau_d[k2].eps;
+            }
+            for &m in &s.muscles_of[k] {
+                let muscle = &s.muscles_d[m];
+                if !is_q && muscle.params.d_sec.re == 0.0 {
+                    continue;
+                }
                 let (a, l) = (s.yd[self.activation_index(m)], s.yd[self.fiber_index(m)]);
                 let (lm, lmd) = body.muscle_length_velocity(m, qd_, qdot_);
                 let r = muscle.contraction_residual(a, l, d(s.v0[m]), lm, lmd);
                 let v = Dual64::new(s.v0[m], -r.eps / s.rv[m]);
                 jac[(self.fiber_index(m), j)] = v.eps;
-                s.forces_d[m] = muscle.muscle_force(l, v, lm, lmd);
+                let f = muscle.muscle_force(l, v, lm, lmd);
+                body.muscle_generalized_force(m, qd_, f, &mut s.tau_d);
+                for &k2 in body.muscle_dependencies(m) {
+                    s.rhs[k2] += s.tau_d[k2].eps;
+                }
             }
-            body.applied_forces(qd_, qdot_, &s.act_d, &s.forces_d, &mut s.tau_d);
+            for &c in &s.contacts_of[k] {
+                body.contact_generalized_force(c, qd_, qdot_, &mut s.tau_d);
+                for &k2 in body.contact_dependencies(c) {
+                    s.rhs[k2] += s.tau_d[k2].eps;
+                }
+            }
             body.inverse_dynamics(&mut s.wsd, qd_, qdot_, &s.qdd_, &mut s.rnea_d);
-            for k in 0..nq {
-                s.rhs[k] = s.tau_d[k].eps - s.rnea_d[k].eps;
+            for k2 in 0..nq {
+                s.rhs[k2] -= s.rnea_d[k2].eps;
             }
             chol.solve_mut(&mut s.rhs);
-            for k in 0..nq {
-                jac[(nq + k, j)] = s.rhs[k];
+            for k2 in 0..nq {
+                jac[(nq + k2, j)] = s.rhs[k2];
             }
-            if j >= nq {
-                jac[(j - nq, j)] = 1.0;
+            if !is_q {
+                jac[(k, j)] = 1.0;
             }
         }
         // Columns of a_m and l_m: only muscle m changes; its force acts through r_m(q).

@@ -117,7 +117,7 @@ fn implicit_residual_vanishes_on_explicit_derivatives() {
 
 #[test]
 fn explicit_jacobian_matches_central_differences() {
-    // Reference: central differences of explicit_rhs with step 1e-6 relative; the Jacobian
+    // Reference: Richardson-extrapolated central differences of explicit_rhs; the Jacobian
     // is the implicit-function-theorem one (FV inverse and M^-1), so this checks it end to end.
     let mut rng = Rng::new(5);
     for name in MODELS {
@@ -130,22 +130,30 @@ fn explicit_jacobian_matches_central_differences() {
             let mut jac = nalgebra::DMatrix::zeros(n, n);
             model.explicit_jacobian(&x, &u, &mut jac, &mut s).unwrap();
             let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            for j in 0..n {
-                let h = 1e-6 * (1.0 + x[j].abs());
+            let mut central = |j: usize, h: f64, s: &mut hilltop_model::ExplicitScratch| {
                 let mut xp = x.clone();
                 xp[j] += h;
                 let mut xm = x.clone();
                 xm[j] -= h;
-                model.explicit_rhs(&xp, &u, &mut fp, &mut s).unwrap();
-                model.explicit_rhs(&xm, &u, &mut fm, &mut s).unwrap();
+                model.explicit_rhs(&xp, &u, &mut fp, s).unwrap();
+                model.explicit_rhs(&xm, &u, &mut fm, s).unwrap();
+                (0..n)
+                    .map(|i| (fp[i] - fm[i]) / (2.0 * h))
+                    .collect::<Vec<f64>>()
+            };
+            for j in 0..n {
+                // Richardson extrapolation of central differences (error O(h^4)): fast
+                // lengthening on the McLean hyperbola is curved enough to need it
+                let h = 2e-6 * (1.0 + x[j].abs());
+                let (d1, d2) = (central(j, h, &mut s), central(j, h / 2.0, &mut s));
                 for i in 0..n {
-                    let fd = (fp[i] - fm[i]) / (2.0 * h);
+                    let fd = (4.0 * d2[i] - d1[i]) / 3.0;
                     // scale: the row's largest entry, so tiny entries are compared absolutely
                     let row_max = (0..n).map(|k| jac[(i, k)].abs()).fold(1.0, f64::max);
                     let e = (jac[(i, j)] - fd).abs() / row_max;
                     assert!(
-                        e < 1e-5,
-                        "{name}: d f[{}] / d x[{}]: exact {} vs central difference {fd}",
+                        e < 1e-7,
+                        "{name}: d f[{}] / d x[{}]: exact {} vs extrapolated difference {fd}",
                         model.state_names()[i],
                         model.state_names()[j],
                         jac[(i, j)]
@@ -154,6 +162,8 @@ fn explicit_jacobian_matches_central_differences() {
                 }
             }
         }
-        println!("{name}: explicit Jacobian vs central differences, worst relative {worst:.2e}");
+        println!(
+            "{name}: explicit Jacobian vs extrapolated differences, worst relative {worst:.2e}"
+        );
     }
 }

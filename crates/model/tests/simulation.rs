@@ -226,7 +226,8 @@ fn fig3_burst_rise_and_fall_follow_eqs_14_15() {
                 .zip(&a)
                 .map(|(&t, &v)| (v - exact(t)).abs())
                 .fold(0.0, f64::max);
-            assert!(worst < 1e-6, "FT {ft}: activation error {worst:e}");
+            println!("FT {ft}, muscle {m}: max |a - exact Eq. 11 solution| = {worst:.2e}");
+            assert!(worst < 5e-8, "FT {ft}: activation error {worst:e}");
         }
         // faster fibers rise faster (Fig. 3)
         let rise0 = crossing(

@@ -15,12 +15,75 @@ pub fn body(name: &str) -> Model {
     Model::from_toml_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-/// The model with the default muscle mapping.
+/// The model with the default muscle mapping; `arm26_variant` is [`arm26_variant`].
 pub fn model(name: &str) -> MusculoskeletalModel {
+    if name == "arm26_variant" {
+        return arm26_variant();
+    }
     MusculoskeletalModel::new(body(name), &MuscleMapping::default()).unwrap()
 }
 
-pub const MODELS: [&str; 4] = ["hanging_mass", "pendulum", "arm26", "gait2d"];
+/// The four model files and a variant exercising the remaining options.
+pub const MODELS: [&str; 5] = [
+    "hanging_mass",
+    "pendulum",
+    "arm26",
+    "gait2d",
+    "arm26_variant",
+];
+
+/// arm26 with every option the model files leave out: damped SECs (Eq. 10), CC-parallel and
+/// whole-muscle PECs (Eqs. 31-32), McLean FV (Eqs. 22-27) with activation scaling (Eq. 28) on
+/// some muscles, exponential SEC (Eq. 9) on one, smooth joint limits with damping, and a
+/// shoulder torque actuator.
+pub fn arm26_variant() -> MusculoskeletalModel {
+    use hilltop_body::{ActuatorDesc, LimitDesc, PassiveMomentDesc};
+    use hilltop_muscle::{ActivationScaling, ForceVelocityModel, PecModel, SecModel};
+    let mut d = body("arm26").description().clone();
+    d.passive.push(PassiveMomentDesc {
+        coordinate: "r_elbow_flex".into(),
+        lower: Some(LimitDesc {
+            position: 0.0,
+            stiffness: 5.0,
+            width: 0.1,
+        }),
+        upper: Some(LimitDesc {
+            position: 2.2,
+            stiffness: 5.0,
+            width: 0.1,
+        }),
+        stiffness: 0.5,
+        rest: 0.3,
+        damping: 0.2,
+    });
+    d.actuators.push(ActuatorDesc {
+        name: "shoulder_motor".into(),
+        coordinate: "r_shoulder_elev".into(),
+        optimal_force: 20.0,
+        control_range: [-1.0, 1.0],
+    });
+    let b = Model::new(d).unwrap();
+    let mut muscles = MusculoskeletalModel::new(b.clone(), &MuscleMapping::default())
+        .unwrap()
+        .muscles()
+        .to_vec();
+    for (i, m) in muscles.iter_mut().enumerate() {
+        m.params.d_sec = if i % 2 == 0 { 30.0 } else { 0.0 };
+        m.model.pec = [
+            PecModel::ParallelToCc,
+            PecModel::ParallelToMuscle,
+            PecModel::None,
+        ][i % 3];
+        if i >= 3 {
+            m.model.force_velocity = ForceVelocityModel::McLean;
+            m.model.activation_scaling = ActivationScaling::McLean;
+        }
+        if i == 4 {
+            m.model.sec = SecModel::Exponential;
+        }
+    }
+    MusculoskeletalModel::with_muscles(b, muscles).unwrap()
+}
 
 /// xorshift64* generator: reproducible, no dependencies.
 pub struct Rng(u64);
