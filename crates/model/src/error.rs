@@ -56,7 +56,7 @@ pub enum ModelError {
     Equilibrium {
         /// Muscle name.
         muscle: String,
-        /// Muscle-tendon length [m].
+        /// Muscle-tendon length \[m\].
         muscle_length: f64,
         /// Activation.
         activation: f64,
@@ -91,7 +91,7 @@ pub enum SimulationError {
     Excitation {
         /// Muscle name.
         muscle: String,
-        /// Sample time [s].
+        /// Sample time \[s\].
         t: f64,
         /// The offending value.
         value: f64,

@@ -275,6 +275,31 @@ impl MusculoskeletalModel {
         self.control_names.iter().position(|n| n == name)
     }
 
+    /// Default state bounds `[lower, upper]` in layout order, for collocation: coordinate and
+    /// speed ranges of the body model (infinite where it gives none); activation in
+    /// `[0.01, 1]` and normalized fiber length in `[0.3, 1.7]` (the design card's bounds; the
+    /// lower fiber bound is raised to `sin(theta_o) + 0.05` for strongly pennated muscles).
+    pub fn state_bounds(&self) -> Vec<[f64; 2]> {
+        let c = self.body.coordinates();
+        let mut b: Vec<[f64; 2]> = c.iter().map(|c| c.range).collect();
+        b.extend(c.iter().map(|c| c.speed_range));
+        b.extend(self.muscles.iter().map(|_| [0.01, 1.0]));
+        b.extend(
+            self.muscles
+                .iter()
+                .map(|m| [f64::max(0.3, m.min_normalized_length() + 0.05), 1.7]),
+        );
+        b
+    }
+
+    /// Default control bounds: excitations in `[0.01, 1]` (the design card's), actuator
+    /// controls in their `control_range`.
+    pub fn control_bounds(&self) -> Vec<[f64; 2]> {
+        let mut b: Vec<[f64; 2]> = self.muscles.iter().map(|_| [0.01, 1.0]).collect();
+        b.extend(self.body.actuators().iter().map(|a| a.control_range));
+        b
+    }
+
     pub(crate) fn check_len(
         &self,
         what: &'static str,

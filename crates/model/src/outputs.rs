@@ -13,29 +13,29 @@ pub struct MuscleOutput {
     pub excitation: f64,
     /// Activation `a` [-].
     pub activation: f64,
-    /// Muscle-tendon (origin-to-insertion) length `L_m` [m] (Eqs. 36/38).
+    /// Muscle-tendon (origin-to-insertion) length `L_m` \[m\] (Eqs. 36/38).
     pub muscle_length: f64,
     /// `dL_m/dt` [m/s] (lengthening positive).
     pub muscle_velocity: f64,
-    /// CC length `L_CC` [m].
+    /// CC length `L_CC` \[m\].
     pub fiber_length: f64,
     /// Normalized CC length `l = L_CC / L_o` [-].
     pub normalized_fiber_length: f64,
     /// CC velocity `dl/dt` [L_o/s] (shortening negative).
     pub normalized_fiber_velocity: f64,
-    /// Pennation angle `theta` [rad] (Eq. 5; 0 when pennation is off).
+    /// Pennation angle `theta` \[rad\] (Eq. 5; 0 when pennation is off).
     pub pennation_angle: f64,
-    /// SEC length `L_SEC = L_m - L_CC cos(theta)` [m] (Eq. 3).
+    /// SEC length `L_SEC = L_m - L_CC cos(theta)` \[m\] (Eq. 3).
     pub tendon_length: f64,
-    /// SEC force `F_SEC` [N] (Eqs. 6-10).
+    /// SEC force `F_SEC` \[N\] (Eqs. 6-10).
     pub tendon_force: f64,
-    /// CC force from kinetic equilibrium, `F_SEC / cos(theta) - F_PEC,cc` [N] (Eqs. 4, 31).
+    /// CC force from kinetic equilibrium, `F_SEC / cos(theta) - F_PEC,cc` \[N\] (Eqs. 4, 31).
     pub cc_force: f64,
-    /// Passive force of the PEC [N] (CC-parallel, Eq. 31, or whole-muscle, Eq. 32; 0 without).
+    /// Passive force of the PEC \[N\] (CC-parallel, Eq. 31, or whole-muscle, Eq. 32; 0 without).
     pub pec_force: f64,
-    /// Force on the skeleton `F_m` [N] (SEC plus whole-muscle PEC, Eq. 32).
+    /// Force on the skeleton `F_m` \[N\] (SEC plus whole-muscle PEC, Eq. 32).
     pub muscle_force: f64,
-    /// Minetti-Alexander metabolic rate [W] (Eqs. 33-34).
+    /// Minetti-Alexander metabolic rate \[W\] (Eqs. 33-34).
     pub metabolic_rate: f64,
     /// Moment arms `r_j = -dL_m/dq_j` about every coordinate (Eq. 39) [m or -].
     pub moment_arms: Vec<f64>,

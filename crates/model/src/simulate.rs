@@ -32,7 +32,7 @@ pub struct SimulationResult {
     pub status: Status,
     /// Integrator work counters.
     pub stats: Stats,
-    /// Output times [s].
+    /// Output times \[s\].
     pub times: Vec<f64>,
     /// States at `times` (model layout).
     pub states: Vec<Vec<f64>>,
@@ -45,7 +45,7 @@ pub struct SimulationResult {
     pub muscles: Vec<Vec<MuscleOutput>>,
     /// The initial state used (given or computed).
     pub initial_state: Vec<f64>,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t_final: f64,
     /// State at `t_final`.
     pub y_final: Vec<f64>,

@@ -59,6 +59,18 @@ fn layout_names_and_indices() {
             assert_eq!(w, 1, "row {}", m.residual_names()[r]);
         }
     }
+    // default bounds: body ranges, then the design card's a, l and e bounds
+    let b = m.state_bounds();
+    assert_eq!(b.len(), m.n_states());
+    assert_eq!(b[1], m.body().coordinates()[1].range);
+    assert_eq!(b[m.activation_index(soleus)], [0.01, 1.0]);
+    // soleus is pennated (theta_o = 0.436 rad): fibers must stay above sin(theta_o)
+    let sin_o = m.muscles()[soleus].params.pennation_opt.sin();
+    assert!(sin_o > 0.25);
+    assert_eq!(b[m.fiber_index(soleus)], [sin_o + 0.05, 1.7]);
+    let hams = m.body().muscle_index("hamstrings_r").unwrap();
+    assert_eq!(b[m.fiber_index(hams)], [0.3, 1.7]);
+    assert_eq!(m.control_bounds(), vec![[0.01, 1.0]; 18]);
     // a muscle's contraction piece reads its activation, fiber state, fiber rate and path
     // coordinates only
     let p = m

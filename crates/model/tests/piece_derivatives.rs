@@ -223,3 +223,65 @@ fn dependency_lists_are_exact() {
         }
     }
 }
+
+#[test]
+fn static_size_second_order_duals_match_scalar_duals() {
+    // The collocation builder differentiates pieces with static-size duals (Dual2SVec64<N>,
+    // N up to 32). One Dual2SVec64<28> evaluation per piece (28 covers gait2d's 27-input
+    // skeleton piece) must give the gradient of Dual64 sweeps and the Hessian of HyperDual64
+    // sweeps.
+    use nalgebra::{Const, U1};
+    use num_dual::Dual2SVec64;
+    const N: usize = 28;
+    let mut rng = Rng::new(12);
+    for name in MODELS {
+        let model = model(name);
+        let inputs = random_inputs(&model, &mut rng);
+        let mut s2 = model.scratch::<Dual2SVec64<N>>();
+        let mut sd = model.scratch::<Dual64>();
+        let mut sh = model.scratch::<HyperDual64>();
+        for (p, piece) in model.pieces().iter().enumerate() {
+            let x = &inputs[p];
+            let n = x.len();
+            assert!(n <= N, "{name} {}: {n} inputs", piece.name);
+            let x2: Vec<Dual2SVec64<N>> = x
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| Dual2SVec64::from_re(v).derivative(k))
+                .collect();
+            let out2 = eval(&model, p, &x2, &mut s2);
+            for i in 0..n {
+                let xd: Vec<Dual64> = x
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &v)| Dual64::new(v, if k == i { 1.0 } else { 0.0 }))
+                    .collect();
+                let od = eval(&model, p, &xd, &mut sd);
+                for (r, o2) in out2.iter().enumerate() {
+                    let g = o2.v1.clone().unwrap_generic(U1, Const::<N>)[i];
+                    assert!((g - od[r].eps).abs() <= 1e-12 * (1.0 + g.abs()));
+                }
+                for j in 0..n {
+                    let xh: Vec<HyperDual64> = x
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &v)| {
+                            let (a, b) = (k == i, k == j);
+                            HyperDual64::new(v, a as u8 as f64, b as u8 as f64, 0.0)
+                        })
+                        .collect();
+                    let oh = eval(&model, p, &xh, &mut sh);
+                    for (r, o2) in out2.iter().enumerate() {
+                        let h = o2.v2.clone().unwrap_generic(Const::<N>, Const::<N>)[(i, j)];
+                        assert!(
+                            (h - oh[r].eps1eps2).abs() <= 1e-10 * (1.0 + h.abs()),
+                            "{name} {}: H[{i},{j}] {h} vs {}",
+                            piece.name,
+                            oh[r].eps1eps2
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
