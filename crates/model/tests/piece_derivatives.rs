@@ -258,7 +258,7 @@ fn static_size_second_order_duals_match_scalar_duals() {
                     .collect();
                 let od = eval(&model, p, &xd, &mut sd);
                 for (r, o2) in out2.iter().enumerate() {
-                    let g = o2.v1.clone().unwrap_generic(U1, Const::<N>)[i];
+                    let g = o2.v1.unwrap_generic(U1, Const::<N>)[i];
                     assert!((g - od[r].eps).abs() <= 1e-12 * (1.0 + g.abs()));
                 }
                 for j in 0..n {
@@ -272,7 +272,7 @@ fn static_size_second_order_duals_match_scalar_duals() {
                         .collect();
                     let oh = eval(&model, p, &xh, &mut sh);
                     for (r, o2) in out2.iter().enumerate() {
-                        let h = o2.v2.clone().unwrap_generic(Const::<N>, Const::<N>)[(i, j)];
+                        let h = o2.v2.unwrap_generic(Const::<N>, Const::<N>)[(i, j)];
                         assert!(
                             (h - oh[r].eps1eps2).abs() <= 1e-10 * (1.0 + h.abs()),
                             "{name} {}: H[{i},{j}] {h} vs {}",
