@@ -22,6 +22,10 @@
 //! Scaling: activation rows in 1/s, contraction rows dimensionless (divided by F_o), fiber
 //! state normalized by L_o; kinematic and skeleton rows in the model's units.
 
+use std::any::{Any, TypeId};
+use std::cell::RefCell;
+use std::collections::HashMap;
+
 use hilltop_body::Workspace;
 use hilltop_muscle::Muscle;
 
@@ -387,6 +391,25 @@ impl MusculoskeletalModel {
                 );
             }
         }
+    }
+
+    /// [`Self::eval_piece`] with a scratch kept per thread, model and scalar type (created on
+    /// first use, then reused): for callers that cannot hold a mutable scratch, such as a
+    /// `&self` term evaluation. No allocation after the first call on a thread.
+    pub fn eval_piece_cached<T: Scalar + 'static>(&self, p: usize, input: &[T], out: &mut [T]) {
+        thread_local! {
+            static SCRATCH: RefCell<HashMap<(u64, TypeId), Box<dyn Any>>> =
+                RefCell::new(HashMap::new());
+        }
+        SCRATCH.with(|cache| {
+            let mut cache = cache.borrow_mut();
+            let scratch = cache
+                .entry((self.id, TypeId::of::<T>()))
+                .or_insert_with(|| Box::new(self.scratch::<T>()))
+                .downcast_mut::<Scratch<T>>()
+                .expect("the cache key holds the scalar type");
+            self.eval_piece(p, input, out, scratch);
+        });
     }
 
     /// Gathers piece `p`'s inputs from full `x`, `xdot`, `u` vectors into `input`.

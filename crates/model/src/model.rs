@@ -116,7 +116,11 @@ pub struct MusculoskeletalModel {
     control_names: Vec<String>,
     residual_names: Vec<String>,
     pub(crate) pieces: Vec<crate::implicit::Piece>,
+    /// Identity for per-thread scratch caches (clones share it: same shapes).
+    pub(crate) id: u64,
 }
+
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 impl MusculoskeletalModel {
     /// Builds the muscles from the body model's parameters with `mapping` and validates them.
@@ -175,6 +179,7 @@ impl MusculoskeletalModel {
             control_names,
             residual_names,
             pieces: Vec::new(),
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         };
         model.pieces = crate::implicit::build_pieces(&model);
         Ok(model)
