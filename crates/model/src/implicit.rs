@@ -6,7 +6,8 @@
 //! | piece | rows | inputs | output |
 //! |---|---|---|---|
 //! | [`PieceKind::Kinematics`] `k` | kinematics `k` | `qdot_k`, `qd_k` | `qdot_k - qd_k` |
-//! | [`PieceKind::Skeleton`] | all skeleton rows | `q`, `qd`, `qdd`, actuator controls | RNEA - passive - actuators ([`hilltop_body::Model::skeleton_residual`]) |
+//! | [`PieceKind::Skeleton`] | all skeleton rows | `q`, `qd`, `qdd` | RNEA - passive moments ([`hilltop_body::Model::skeleton_residual`] without actuators) |
+//! | [`PieceKind::Actuator`] `j` | skeleton row of the actuator's coordinate | its control | `-optimal_force u_j` |
 //! | [`PieceKind::MuscleForce`] `m` | skeleton rows of the muscle's path coordinates | `l`, (`l_dot`), `q_deps`, (`qd_deps`) | `-r_j(q) F_m` (Eqs. 37-39; `F_m` = SEC force plus whole-muscle PEC, Eq. 32) |
 //! | [`PieceKind::Contact`] `c` | skeleton rows from the root to the contact's body | `q_deps`, `qd_deps` | `-J^T f_c` |
 //! | [`PieceKind::Activation`] `m` | activation `m` | `a`, `a_dot`, `e` | Eq. 40 [1/s] |
@@ -18,6 +19,9 @@
 //! (which entry of `x`, `xdot` or `u`) in the order [`MusculoskeletalModel::eval_piece`] expects
 //! them, so a collocation builder can gather them, differentiate with small static duals and
 //! scatter into its patterns.
+//!
+//! The skeleton piece has `3 nq` inputs (27 for gait2d), independent of the number of
+//! actuators; its row-level structure is [`hilltop_body::Model::skeleton_row_dependencies`].
 //!
 //! Scaling: activation rows in 1/s, contraction rows dimensionless (divided by F_o), fiber
 //! state normalized by L_o; kinematic and skeleton rows in the model's units.
@@ -52,8 +56,13 @@ pub enum PieceKind {
         /// Coordinate index.
         coordinate: usize,
     },
-    /// The skeleton rows: RNEA minus passive and actuator forces.
+    /// The skeleton rows: RNEA minus passive joint moments.
     Skeleton,
+    /// Actuator `actuator`'s generalized force, subtracted from its coordinate's row.
+    Actuator {
+        /// Actuator index.
+        actuator: usize,
+    },
     /// Muscle `muscle`'s generalized force, subtracted from the skeleton rows.
     MuscleForce {
         /// Muscle index.
@@ -127,7 +136,6 @@ pub(crate) fn build_pieces(model: &MusculoskeletalModel) -> Vec<Piece> {
     }
     let mut inputs: Vec<Input> = (0..2 * nq).map(Input::State).collect();
     inputs.extend((nq..2 * nq).map(Input::StateDot));
-    inputs.extend((nm..nm + na).map(Input::Control));
     pieces.push(Piece {
         name: "skeleton".into(),
         kind: PieceKind::Skeleton,
@@ -135,6 +143,16 @@ pub(crate) fn build_pieces(model: &MusculoskeletalModel) -> Vec<Piece> {
         inputs,
         linear: false,
     });
+    for (j, act) in body.actuators().iter().enumerate() {
+        pieces.push(Piece {
+            name: format!("actuator/{}", act.name),
+            kind: PieceKind::Actuator { actuator: j },
+            rows: vec![nq + act.coordinate],
+            inputs: vec![Input::Control(nm + j)],
+            linear: true,
+        });
+    }
+    debug_assert_eq!(na, body.actuators().len());
     for (m, muscle) in model.muscles().iter().enumerate() {
         let deps = body.muscle_dependencies(m);
         let name = model.muscle_name(m);
@@ -338,7 +356,8 @@ impl MusculoskeletalModel {
                 scratch.q.copy_from_slice(&input[..nq]);
                 scratch.qd.copy_from_slice(&input[nq..2 * nq]);
                 scratch.qdd.copy_from_slice(&input[2 * nq..3 * nq]);
-                scratch.act.copy_from_slice(&input[3 * nq..]);
+                // actuators are their own pieces: zero controls here
+                scratch.act.iter_mut().for_each(|a| *a = T::zero());
                 body.skeleton_residual(
                     &mut scratch.ws,
                     &scratch.q,
@@ -347,6 +366,9 @@ impl MusculoskeletalModel {
                     &scratch.act,
                     out,
                 );
+            }
+            PieceKind::Actuator { actuator: j } => {
+                out[0] = -input[0] * body.actuators()[j].optimal_force;
             }
             PieceKind::MuscleForce { muscle: m } => {
                 let nd = body.muscle_dependencies(m).len();
