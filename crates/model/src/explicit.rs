@@ -133,17 +133,23 @@ impl MusculoskeletalModel {
             let (a, l, e) = (x[ia], x[il], u[self.excitation_index(m)]);
             // Step 2: activation dynamics (Eq. 11).
             xdot[ia] = muscle.activation_derivative(a, e);
-            // Steps 3-6: L_SEC (Eq. 3), F_SEC (Eqs. 6-10), F_CC (Eqs. 4, 31), FV inverse.
             let (lm, lm_dot) = body.muscle_length_velocity(m, q, qd);
+            // Step 3: kinematic equilibrium, L_SEC = L_m - L_CC cos(theta) (Eqs. 3, 5).
+            let l_sec = muscle.sec_length(l, lm);
+            // Step 4: SEC force-extension (Eqs. 6-9; an Eq. 10 damper depends on the CC
+            // velocity and is resolved together with step 6).
+            let f_sec = muscle.sec_force(l_sec, 0.0);
+            // Step 5: kinetic equilibrium, F_CC = F_SEC / cos(theta) - F_PEC (Eqs. 4, 31).
+            let f_cc = f_sec / muscle.cos_pennation(l) - muscle.pec_force_cc(l);
+            // Step 6: the CC velocity with F_o a FL FV(l_dot) = F_CC, by inverting FV.
             let v = muscle.fiber_velocity(a, l, lm, lm_dot).map_err(|err| {
                 muscle_error(
                     self,
                     m,
                     format_args!(
-                        "{err} (a = {a:.6}, l = {l:.6}, L_m = {lm:.6} m, L_SEC = {:.6} m, \
-                         F_SEC = {:.6} N)",
-                        muscle.sec_length(l, lm),
-                        muscle.tendon_force(l, 0.0, lm, lm_dot)
+                        "{err} (a = {a:.6}, l = {l:.6}, L_m = {lm:.6} m, L_SEC = {l_sec:.6} m, \
+                         F_SEC = {f_sec:.6} N, F_CC = {f_cc:.6} N, F_o a FL = {:.6} N)",
+                        muscle.params.f_max * a * muscle.force_length(a, l)
                     ),
                 )
             })?;
