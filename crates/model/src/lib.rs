@@ -44,7 +44,7 @@ pub use explicit::{ExplicitScratch, ForwardSystem};
 pub use implicit::{Input, Piece, PieceKind, Scratch};
 pub use model::{MuscleMapping, MusculoskeletalModel};
 pub use outputs::MuscleOutput;
-pub use simulate::{InitialState, SimulationResult, simulate};
+pub use simulate::{InitialState, Resimulation, SimulationResult, resimulate, simulate};
 
 /// The scalar every differentiable function accepts: `f64` or a `Copy` num-dual number over
 /// `f64` (the same bound as [`hilltop_muscle::Scalar`] and [`hilltop_body::Scalar`]).

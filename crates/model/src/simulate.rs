@@ -169,3 +169,62 @@ pub fn simulate(
         y_final: sol.y_final,
     })
 }
+
+/// Deviation of a simulation from a reference trajectory, per state: what `hilltop solve`'s
+/// re-simulation check reports for a collocation solution.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Resimulation {
+    /// The simulation from the reference's first state under the reference's controls.
+    pub result: SimulationResult,
+    /// Per state (model layout), RMS of `simulated - reference` over the times reached.
+    pub rms: Vec<f64>,
+    /// Per state, the largest `|simulated - reference|` over the times reached.
+    pub max: Vec<f64>,
+}
+
+/// Integrates `controls` from the reference's first state and compares with the reference
+/// states at its times (model layout, one row per time). If the simulation fails, the
+/// deviations cover the times it reached; its status says why.
+pub fn resimulate(
+    model: &MusculoskeletalModel,
+    controls: Option<&Interpolated>,
+    times: &[f64],
+    reference: &[Vec<f64>],
+    settings: &IntegratorSettings,
+) -> Result<Resimulation, SimulationError> {
+    if reference.len() != times.len() {
+        return Err(SimulationError::Times(format!(
+            "{} reference states for {} times (expected one per time)",
+            reference.len(),
+            times.len()
+        )));
+    }
+    let n = model.n_states();
+    if let Some(k) = reference.iter().position(|x| x.len() != n) {
+        return Err(crate::ModelError::Dimension {
+            what: "reference state",
+            found: reference[k].len(),
+            expected: n,
+        }
+        .into());
+    }
+    let result = simulate(
+        model,
+        controls,
+        &InitialState::State(reference[0].clone()),
+        settings,
+        times,
+    )?;
+    let mut rms = vec![0.0; n];
+    let mut max = vec![0.0f64; n];
+    for (x, r) in result.states.iter().zip(reference) {
+        for i in 0..n {
+            let d = (x[i] - r[i]).abs();
+            rms[i] += d * d;
+            max[i] = max[i].max(d);
+        }
+    }
+    let count = result.states.len().max(1) as f64;
+    rms.iter_mut().for_each(|v| *v = (*v / count).sqrt());
+    Ok(Resimulation { result, rms, max })
+}

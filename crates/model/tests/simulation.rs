@@ -341,3 +341,54 @@ fn explicit_and_stiff_integrators_agree_on_the_muscle_driven_pendulum() {
     let q = rd.state_series(0);
     assert!(q.iter().fold(0.0f64, |s, v| s.max(v.abs())) > 0.3);
 }
+
+#[test]
+fn resimulation_reports_per_state_deviations() {
+    // Reference: a Dopri5 trajectory of the muscle-driven pendulum. Re-simulated with Radau5
+    // it deviates by about the tolerance (RMS and max checked against a direct computation);
+    // a reference shifted by 0.01 rad in q starts 0.01 rad away from the re-simulation's own
+    // motion, so its maximum q deviation is at least that.
+    let model = support::model("pendulum");
+    let e = zoh(vec![0.0, 0.1], &[vec![0.1, 0.05], vec![0.5, 0.1]]);
+    let times: Vec<f64> = (0..=50).map(|i| i as f64 * 0.01).collect();
+    let start = InitialState::Equilibrium {
+        q: vec![0.0],
+        qd: vec![0.0],
+    };
+    let [(_, dopri), (_, radau)] = methods(1e-9, 1e-11);
+    let reference = simulate(&model, Some(&e), &start, &dopri, &times).unwrap();
+    let r = hilltop_model::resimulate(&model, Some(&e), &times, &reference.states, &radau).unwrap();
+    assert!(r.result.status.is_success());
+    for i in 0..model.n_states() {
+        // by definition: RMS <= max, and both match a direct computation
+        let d: Vec<f64> = r
+            .result
+            .states
+            .iter()
+            .zip(&reference.states)
+            .map(|(a, b)| (a[i] - b[i]).abs())
+            .collect();
+        let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
+        assert!((r.rms[i] - rms).abs() <= 1e-15 && r.rms[i] <= r.max[i]);
+        assert!(r.max[i] < 1e-6, "{}: {}", model.state_names()[i], r.max[i]);
+    }
+    println!(
+        "re-simulation Radau5 vs Dopri5 reference: max deviations {:?}",
+        r.max
+    );
+    // a reference whose first state is off by 0.01 rad: the deviation starts at 0.01 rad
+    let mut shifted = reference.states.clone();
+    for x in &mut shifted {
+        x[0] += 0.01;
+    }
+    let r = hilltop_model::resimulate(&model, Some(&e), &times, &shifted, &radau).unwrap();
+    assert!(r.max[0] >= 0.01 - 1e-9);
+    assert!(r.result.states[0][0] == shifted[0][0]);
+    // mismatched lengths are errors
+    let e2 = hilltop_model::resimulate(&model, Some(&e), &times[..3], &shifted, &radau);
+    assert!(
+        e2.unwrap_err()
+            .to_string()
+            .contains("reference states for 3 times")
+    );
+}
