@@ -51,6 +51,7 @@ mod error;
 pub mod models;
 mod nlp;
 mod problem;
+mod solve;
 pub mod term;
 mod trajectory;
 pub mod transcription;
@@ -64,6 +65,7 @@ pub use problem::{
     Bounds, Constraint, Duration, Goal, Model, Ocp, ParameterInfo, Periodic, Phase, Prior, Tracked,
     Var, VarInfo,
 };
+pub use solve::{Solution, solve, solve_nlp, solve_observed};
 pub use term::{LinearTerm, Scalar, Term, TermSpec};
 pub use trajectory::Trajectory;
 pub use transcription::{PhaseLayout, Scheme, Transcription};

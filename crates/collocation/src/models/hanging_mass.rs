@@ -36,6 +36,8 @@ pub struct HangingMass {
     pub y_end: f64,
     /// Duration [s] (0.5).
     pub duration: f64,
+    /// Gravitational acceleration [m/s^2] (9.81).
+    pub gravity: f64,
 }
 
 impl Default for HangingMass {
@@ -49,6 +51,7 @@ impl Default for HangingMass {
             y_start: 0.30,
             y_end: 0.27,
             duration: 0.5,
+            gravity: G,
         }
     }
 }
@@ -104,7 +107,7 @@ impl HangingMass {
                     "inertia and gravity",
                     vec![1],
                     vec![StateDot(yd)],
-                    LinearTerm::new(1, vec![self.mass], vec![-self.mass * G]),
+                    LinearTerm::new(1, vec![self.mass], vec![-self.mass * self.gravity]),
                 )
                 .linear(),
                 TermSpec::new(

@@ -50,6 +50,8 @@ pub struct Pendulum {
     pub q_end: f64,
     /// Duration [s] (0.6).
     pub duration: f64,
+    /// Gravitational acceleration [m/s^2] (9.81).
+    pub gravity: f64,
     /// Activation at the start (0.01).
     pub a_start: f64,
 }
@@ -81,6 +83,7 @@ impl Default for Pendulum {
             q_start: 0.0,
             q_end: 1.0,
             duration: 0.6,
+            gravity: G,
             a_start: 0.01,
         }
     }
@@ -136,7 +139,7 @@ impl Pendulum {
                 vec![StateDot(qd), State(q)],
                 Swing {
                     inertia_joint: self.inertia_com + self.mass * self.com * self.com,
-                    mgd: self.mass * G * self.com,
+                    mgd: self.mass * self.gravity * self.com,
                 },
             ),
         ];
