@@ -1,5 +1,5 @@
 //! The command line (clap derive). Each subcommand is one variant of [`Command`]; later issues add
-//! `check`, `solve`, `simulate` and `fit`.
+//! `simulate` and `fit`. Exit codes: see [`crate::exit`].
 
 use std::path::PathBuf;
 
@@ -21,8 +21,38 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 #[non_exhaustive]
 pub enum Command {
+    /// Check a problem file and print its size (variables, constraints, nonzeros, goals).
+    Check(CheckArgs),
+    /// Solve a problem file; writes solution.sto, solution.csv, summary.json and SVG plots.
+    Solve(SolveArgs),
     /// Write the chapter's muscle curves (Figs. 2-5) as CSV tables and SVG plots.
     Curves(CurvesArgs),
+}
+
+/// Arguments of `hilltop check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The problem file (TOML).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+}
+
+/// Arguments of `hilltop solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The problem file (TOML).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Output directory (created if missing; default `out/<problem name>`).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Initial guess from this file (a previous solution.sto, any .sto/.mot, or .csv),
+    /// replacing the problem's `[guess]`.
+    #[arg(long, value_name = "FILE")]
+    pub guess: Option<PathBuf>,
+    /// Do not print the iteration table.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `hilltop curves`.
@@ -46,7 +76,53 @@ pub struct CurvesArgs {
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Check(args) => check(args),
+        Command::Solve(args) => solve(args),
         Command::Curves(args) => curves(args),
+    }
+}
+
+fn check(args: CheckArgs) -> Result<()> {
+    let p = crate::problem::load(&args.file).map_err(crate::exit::Failure::from)?;
+    let s = crate::check::summary(&p)?;
+    println!("hilltop check: {} is valid", args.file.display());
+    print!("{s}");
+    Ok(())
+}
+
+fn solve(args: SolveArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let p = crate::problem::load(&args.file).map_err(crate::exit::Failure::from)?;
+    let guess = match &args.guess {
+        Some(g) => Some(crate::solve::read_guess_file(g)?),
+        None => None,
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::solve::default_out_dir(&p));
+    crate::signal::install();
+    let opts = crate::solve::RunOptions {
+        verbose: !args.quiet,
+    };
+    let r = crate::solve::run_stages(&p, guess.as_ref(), &opts)?;
+    let total = t0.elapsed();
+    let files = crate::solve::write_outputs(&p, &r, &dir, total)?;
+    crate::solve::print_summary(&p, &r, &dir, &files, total);
+    match crate::solve::exit_code(&p, &r) {
+        crate::exit::SUCCESS => Ok(()),
+        crate::exit::INTERRUPTED => Err(crate::exit::Failure::Interrupted(format!(
+            "interrupted; the current iterate is in {} (marked `interrupted`)",
+            dir.display()
+        ))
+        .into()),
+        _ => Err(crate::exit::Failure::Solver(format!(
+            "the solver did not converge ({}: {}); the last iterate is in {} (marked `failed`)",
+            crate::solve::status_name(&r.last().status),
+            r.last().diagnostics.message,
+            dir.display()
+        ))
+        .into()),
     }
 }
 

@@ -1,4 +1,5 @@
-//! The `hilltop` binary: parse the command line, run, report errors with their causes.
+//! The `hilltop` binary: parse the command line, run, report errors; exit codes in
+//! [`hilltop::exit`].
 
 use clap::Parser;
 
@@ -8,7 +9,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(hilltop::exit::code_of(&e))
         }
     }
 }

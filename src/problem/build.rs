@@ -1,0 +1,341 @@
+//! The optimal-control problem and the initial guess of a checked [`Problem`].
+
+use hilltop_collocation::{Constraint, Duration, Goal, Ocp, Phase, TermSpec, Trajectory, Var};
+
+use super::model::{activation_state, fiber_state, speed_state};
+use super::schema::GuessKind;
+use super::terms::{
+    AverageSpeedTerm, DurationTerm, EffortTerm, MetabolicTerm, TorqueTrackTerm, TrackTerm,
+};
+use super::{GoalDetail, PhaseSpec, Problem};
+use crate::sto::{DataTable, VarRef, degree_factor, read_trajectory};
+
+/// Largest number of controls one effort term reads (the collocation dual size limit).
+const EFFORT_CHUNK: usize = 32;
+
+/// Builds the hilltop-collocation problem: one phase per `[[phase]]` on the problem's dynamics,
+/// with its bounds, boundary conditions, goals (each collocation goal named after its problem
+/// goal, so the objective breakdown is per goal) and constraints.
+pub fn build_ocp(p: &Problem) -> Ocp {
+    let model = p.dynamics.clone();
+    let mut phases = Vec::new();
+    for (pi, ph) in p.phases.iter().enumerate() {
+        let mut phase = Phase::new(ph.name.clone(), model.clone(), ph.duration);
+        phase.state_bounds = ph.state_bounds.clone();
+        phase.control_bounds = ph.control_bounds.clone();
+        phase.initial_bounds = ph.initial_bounds.clone();
+        phase.final_bounds = ph.final_bounds.clone();
+        phase.equilibrium = ph.equilibrium.clone();
+        phase.periodicity = ph.periodicity.clone();
+        let fixed = matches!(ph.duration, Duration::Fixed(_));
+        for g in p.goals.iter().filter(|g| g.phases.contains(&pi)) {
+            let name = g.name.clone();
+            match &g.detail {
+                GoalDetail::Effort { controls } => {
+                    for chunk in controls.chunks(EFFORT_CHUNK) {
+                        let spec = TermSpec::new(
+                            name.clone(),
+                            Vec::new(),
+                            chunk.iter().map(|&(j, _)| Var::Control(j)).collect(),
+                            EffortTerm {
+                                sqrt_w: chunk.iter().map(|&(_, w)| w.sqrt()).collect(),
+                            },
+                        )
+                        .linear();
+                        phase.goals.push(Goal::Integrand {
+                            spec,
+                            weight: g.weight,
+                            squared: true,
+                        });
+                    }
+                }
+                GoalDetail::TrackStates { items } => {
+                    for it in items {
+                        let mut spec = TermSpec::new(
+                            name.clone(),
+                            Vec::new(),
+                            vec![Var::State(it.state), Var::Time],
+                            TrackTerm {
+                                reference: it.reference.clone(),
+                                sqrt_w: it.factor.sqrt(),
+                            },
+                        );
+                        if fixed {
+                            spec = spec.linear();
+                        }
+                        phase.goals.push(Goal::Integrand {
+                            spec,
+                            weight: g.weight,
+                            squared: true,
+                        });
+                    }
+                }
+                GoalDetail::TrackTorque {
+                    coordinate,
+                    muscles,
+                    reference,
+                } => {
+                    let body = &p.model.body;
+                    let mut deps: Vec<usize> = muscles
+                        .iter()
+                        .flat_map(|&m| body.muscle_dependencies(m).iter().copied())
+                        .collect();
+                    deps.sort_unstable();
+                    deps.dedup();
+                    let ms: Vec<_> = muscles.iter().map(|&m| (m, p.model.muscles[m])).collect();
+                    let damped = ms.iter().any(|(_, m)| m.params.d_sec != 0.0);
+                    let coord = |k: usize| body.coordinates()[k].name.clone();
+                    let st = |n: &str| p.dynamics.state(n).unwrap_or(usize::MAX);
+                    let mnames = p.model.muscle_names();
+                    let mut inputs: Vec<Var> =
+                        deps.iter().map(|&k| Var::State(st(&coord(k)))).collect();
+                    inputs.extend(
+                        muscles
+                            .iter()
+                            .map(|&m| Var::State(st(&fiber_state(&mnames[m])))),
+                    );
+                    if damped {
+                        inputs.extend(
+                            deps.iter()
+                                .map(|&k| Var::State(st(&speed_state(&coord(k))))),
+                        );
+                        inputs.extend(
+                            muscles
+                                .iter()
+                                .map(|&m| Var::StateDot(st(&fiber_state(&mnames[m])))),
+                        );
+                    }
+                    inputs.push(Var::Time);
+                    let spec = TermSpec::new(
+                        name.clone(),
+                        Vec::new(),
+                        inputs,
+                        TorqueTrackTerm {
+                            body: body.clone(),
+                            muscles: ms,
+                            coordinate: *coordinate,
+                            deps,
+                            damped,
+                            reference: reference.clone(),
+                        },
+                    );
+                    phase.goals.push(Goal::Integrand {
+                        spec,
+                        weight: g.weight,
+                        squared: true,
+                    });
+                }
+                GoalDetail::Metabolic { muscles, scale } => {
+                    let mnames = p.model.muscle_names();
+                    for &m in muscles {
+                        let a = p.dynamics.state(&activation_state(&mnames[m])).unwrap_or(0);
+                        let l = p.dynamics.state(&fiber_state(&mnames[m])).unwrap_or(0);
+                        let spec = TermSpec::new(
+                            name.clone(),
+                            Vec::new(),
+                            vec![Var::State(a), Var::StateDot(l)],
+                            MetabolicTerm {
+                                muscle: p.model.muscles[m],
+                                scale: *scale,
+                            },
+                        );
+                        phase.goals.push(Goal::Integrand {
+                            spec,
+                            weight: g.weight,
+                            squared: false,
+                        });
+                    }
+                }
+                GoalDetail::FinalTime => {
+                    let spec =
+                        TermSpec::new(name.clone(), Vec::new(), vec![Var::Duration], DurationTerm)
+                            .linear();
+                    phase.goals.push(Goal::Endpoint {
+                        spec,
+                        weight: g.weight,
+                        squared: false,
+                    });
+                }
+            }
+        }
+        for c in p.constraints.iter().filter(|c| c.phases.contains(&pi)) {
+            phase.endpoint_constraints.push(Constraint {
+                spec: TermSpec::new(
+                    c.name.clone(),
+                    Vec::new(),
+                    vec![
+                        Var::InitialState(c.state),
+                        Var::FinalState(c.state),
+                        Var::Duration,
+                    ],
+                    AverageSpeedTerm,
+                ),
+                lower: vec![c.min],
+                upper: vec![c.max],
+            });
+        }
+        phases.push(phase);
+    }
+    Ocp {
+        name: p.name.clone(),
+        parameters: Vec::new(),
+        phases,
+        priors: Vec::new(),
+    }
+}
+
+/// The value of a fixed (or the midpoint of a finite) boundary range.
+fn boundary_value(b: hilltop_collocation::Bounds) -> Option<f64> {
+    if b.lower == b.upper {
+        Some(b.lower)
+    } else if b.lower.is_finite() && b.upper.is_finite() {
+        Some(0.5 * (b.lower + b.upper))
+    } else {
+        None
+    }
+}
+
+/// Default of state or control `idx` (states first) when nothing else gives one: 1 for fiber
+/// lengths (optimal length), else 0; clamped into the path bounds.
+fn fallback(p: &Problem, ph: &PhaseSpec, idx: usize) -> f64 {
+    let ns = p.dynamics.states.len();
+    let (b, name) = if idx < ns {
+        (ph.state_bounds[idx], &p.dynamics.states[idx].name)
+    } else {
+        (
+            ph.control_bounds[idx - ns],
+            &p.dynamics.controls[idx - ns].name,
+        )
+    };
+    let is_fiber = p
+        .model
+        .muscle_names()
+        .iter()
+        .any(|m| fiber_state(m) == *name);
+    b.clamp(if is_fiber { 1.0 } else { 0.0 })
+}
+
+/// The start and end values of every state and the controls of the problem's own guess
+/// (`constant` or `linear`) for one phase.
+fn formula_guess(p: &Problem, pi: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let g = &p.guess;
+    let ph = &p.phases[pi];
+    let ns = p.dynamics.states.len();
+    let nc = p.dynamics.controls.len();
+    let mut x0 = vec![0.0; ns];
+    let mut x1 = vec![0.0; ns];
+    for i in 0..ns {
+        let s = g.start[i]
+            .or(g.values[i])
+            .or_else(|| boundary_value(ph.initial_bounds[i]))
+            .unwrap_or_else(|| fallback(p, ph, i));
+        let e = if g.kind == GuessKind::Constant {
+            s
+        } else {
+            g.end[i]
+                .or(g.values[i])
+                .or_else(|| boundary_value(ph.final_bounds[i]))
+                .unwrap_or(s)
+        };
+        x0[i] = ph.state_bounds[i].clamp(s);
+        x1[i] = ph.state_bounds[i].clamp(e);
+    }
+    if g.average_speeds {
+        let t = ph.duration.nominal();
+        for c in p.model.coordinate_names() {
+            let (Ok(q), Ok(v)) = (p.dynamics.state(&c), p.dynamics.state(&speed_state(&c))) else {
+                continue;
+            };
+            if g.values[v].is_some() || g.start[v].is_some() || g.end[v].is_some() {
+                continue;
+            }
+            let avg = (x1[q] - x0[q]) / t;
+            x0[v] = avg;
+            x1[v] = avg;
+        }
+    }
+    let u = (0..nc)
+        .map(|j| {
+            let v = g.values[ns + j].unwrap_or_else(|| fallback(p, ph, ns + j));
+            ph.control_bounds[j].clamp(v)
+        })
+        .collect();
+    (x0, x1, u)
+}
+
+/// Turns a data table (a previous solution or any .sto/.csv with some of the model's
+/// variables) into a guess trajectory for phase `pi`: the exact trajectory when the table is a
+/// complete Hilltop solution of this model, else the table's columns on its own time grid
+/// (time shifted to start at 0; rotational columns converted when in degrees) with every
+/// missing variable taken from the problem's own guess.
+pub fn guess_from_table(p: &Problem, pi: usize, t: &DataTable) -> Trajectory {
+    if let Some(mut tr) = read_trajectory(t, &p.labels) {
+        tr.phase = p.phases[pi].name.clone();
+        return tr;
+    }
+    let ns = p.dynamics.states.len();
+    let nc = p.dynamics.controls.len();
+    let (x0, x1, u) = formula_guess(p, pi);
+    let t0 = t.time[0];
+    let time: Vec<f64> = t.time.iter().map(|x| x - t0).collect();
+    let duration = time.last().copied().unwrap_or(0.0);
+    let mut scol: Vec<Option<Vec<f64>>> = vec![None; ns];
+    let mut ccol: Vec<Option<&[f64]>> = vec![None; nc];
+    for (c, l) in t.labels.iter().enumerate() {
+        match p.labels.lookup(l) {
+            Some(VarRef::State(i)) => {
+                let f = degree_factor(&p.labels, i, t.in_degrees);
+                scol[i] = Some(t.columns[c].iter().map(|v| v * f).collect());
+            }
+            Some(VarRef::Control(j)) => ccol[j] = Some(&t.columns[c]),
+            None => {}
+        }
+    }
+    let nrow = time.len();
+    let states = (0..nrow)
+        .map(|k| {
+            let s = if duration > 0.0 {
+                time[k] / duration
+            } else {
+                0.0
+            };
+            (0..ns)
+                .map(|i| match &scol[i] {
+                    Some(c) => c[k],
+                    None => x0[i] + s * (x1[i] - x0[i]),
+                })
+                .collect()
+        })
+        .collect();
+    let controls = (0..nrow)
+        .map(|k| (0..nc).map(|j| ccol[j].map_or(u[j], |c| c[k])).collect())
+        .collect();
+    Trajectory {
+        phase: p.phases[pi].name.clone(),
+        duration,
+        time: time.clone(),
+        state_names: p.labels.state_names.clone(),
+        states,
+        point_time: time,
+        control_names: p.labels.control_names.clone(),
+        controls,
+        state_derivatives: Vec::new(),
+        parameters: Vec::new(),
+    }
+}
+
+/// One guess trajectory per phase: from `file` (overriding the problem's guess) or the
+/// problem's `[guess]`.
+pub fn build_guess(p: &Problem, ocp: &Ocp, file: Option<&DataTable>) -> Vec<Trajectory> {
+    let file = file.or(p.guess.file.as_ref().map(|f| &f.table));
+    (0..p.phases.len())
+        .map(|pi| match file {
+            Some(t) if t.time.len() >= 2 => guess_from_table(p, pi, t),
+            _ => {
+                let (x0, x1, u) = formula_guess(p, pi);
+                Trajectory::linear_guess(&ocp.phases[pi], 2, &x0, &x1, &u)
+                    .expect("sizes match the model")
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,230 @@
+//! Problem files: schema ([`schema`]), diagnostics ([`diag`]), resolution into a checked
+//! [`Problem`] ([`load`], [`from_text`]), and the optimal-control problem and initial guess built
+//! from it ([`build_ocp`], [`build_guess`]).
+//!
+//! The format is documented key by key in `docs/problem-format.md`.
+
+pub mod build;
+pub mod diag;
+pub mod model;
+pub mod names;
+pub mod resolve;
+pub mod schema;
+pub mod terms;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use hilltop_collocation::{Bounds, Duration, Periodic, Transcription};
+use hilltop_sqp::SqpSettings;
+
+pub use build::{build_guess, build_ocp, guess_from_table};
+pub use diag::Diagnostic;
+pub use model::ResolvedModel;
+use schema::{GoalKind, GuessKind};
+use terms::Reference;
+
+use crate::sto::{DataTable, Labels};
+
+/// A checked problem: every name resolved, every file read, every number checked.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// Problem name.
+    pub name: String,
+    /// Description (source data).
+    pub description: String,
+    /// The problem file as given on the command line.
+    pub source: String,
+    /// Directory relative paths are resolved against.
+    pub dir: PathBuf,
+    /// FNV-1a 64-bit hash of the problem file and every file it reads.
+    pub hash: u64,
+    /// Files read besides the problem file.
+    pub files: Vec<PathBuf>,
+    /// Skeleton and muscles.
+    pub model: ResolvedModel,
+    /// How the dynamics were built (for summaries).
+    pub backend: String,
+    /// The implicit dynamics (variable names of hilltop-model).
+    pub dynamics: Arc<hilltop_collocation::Model>,
+    /// OpenSim labels of the variables.
+    pub labels: Labels,
+    /// Phases.
+    pub phases: Vec<PhaseSpec>,
+    /// Goals.
+    pub goals: Vec<GoalSpec>,
+    /// Constraints.
+    pub constraints: Vec<ConstraintSpec>,
+    /// Initial guess.
+    pub guess: GuessSpec,
+    /// Continuation stages (at least one).
+    pub stages: Vec<Stage>,
+}
+
+impl Problem {
+    /// The problem hash as 16 hex digits.
+    pub fn hash_hex(&self) -> String {
+        format!("{:016x}", self.hash)
+    }
+}
+
+/// One phase, resolved.
+#[derive(Clone, Debug)]
+pub struct PhaseSpec {
+    /// Name.
+    pub name: String,
+    /// Duration.
+    pub duration: Duration,
+    /// Path bounds per state.
+    pub state_bounds: Vec<Bounds>,
+    /// Bounds per control.
+    pub control_bounds: Vec<Bounds>,
+    /// Start bounds per state.
+    pub initial_bounds: Vec<Bounds>,
+    /// End bounds per state.
+    pub final_bounds: Vec<Bounds>,
+    /// Residual rows at equilibrium at the start.
+    pub equilibrium: Vec<usize>,
+    /// Periodicity / symmetry rows.
+    pub periodicity: Vec<Periodic>,
+}
+
+/// One goal, resolved.
+#[derive(Clone, Debug)]
+pub struct GoalSpec {
+    /// Unique name (the objective breakdown's label).
+    pub name: String,
+    /// Type.
+    pub kind: GoalKind,
+    /// Weight.
+    pub weight: f64,
+    /// Phases it applies to.
+    pub phases: Vec<usize>,
+    /// Type-specific data.
+    pub detail: GoalDetail,
+}
+
+/// One tracked state.
+#[derive(Clone, Debug)]
+pub struct TrackItem {
+    /// State index.
+    pub state: usize,
+    /// Weight factor.
+    pub factor: f64,
+    /// Reference (SI units).
+    pub reference: Reference,
+}
+
+/// Type-specific goal data.
+#[derive(Clone, Debug)]
+pub enum GoalDetail {
+    /// `(control, weight factor)`.
+    Effort {
+        /// Controls and factors.
+        controls: Vec<(usize, f64)>,
+    },
+    /// Tracked states.
+    TrackStates {
+        /// Items.
+        items: Vec<TrackItem>,
+    },
+    /// Torque tracking.
+    TrackTorque {
+        /// Coordinate index.
+        coordinate: usize,
+        /// Body muscle indices crossing it.
+        muscles: Vec<usize>,
+        /// Measured torque.
+        reference: Reference,
+    },
+    /// Metabolic energy.
+    Metabolic {
+        /// Muscle indices.
+        muscles: Vec<usize>,
+        /// Divisor (1 or the model mass).
+        scale: f64,
+    },
+    /// Final time.
+    FinalTime,
+}
+
+/// One constraint, resolved.
+#[derive(Clone, Debug)]
+pub struct ConstraintSpec {
+    /// Name.
+    pub name: String,
+    /// Phases.
+    pub phases: Vec<usize>,
+    /// The coordinate's state index.
+    pub state: usize,
+    /// Lower bound of the average speed.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+}
+
+/// A guess file, read and parsed.
+#[derive(Clone, Debug)]
+pub struct GuessFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its table.
+    pub table: DataTable,
+    /// The exact trajectory when it is a complete Hilltop solution of this model.
+    pub exact: Option<hilltop_collocation::Trajectory>,
+}
+
+/// The initial guess, resolved.
+#[derive(Clone, Debug)]
+pub struct GuessSpec {
+    /// Type.
+    pub kind: GuessKind,
+    /// Constant values per variable (states, then controls).
+    pub values: Vec<Option<f64>>,
+    /// Start values per state.
+    pub start: Vec<Option<f64>>,
+    /// End values per state.
+    pub end: Vec<Option<f64>>,
+    /// Coordinate speeds take the coordinate's average rate.
+    pub average_speeds: bool,
+    /// The file of a `file` guess.
+    pub file: Option<GuessFile>,
+}
+
+/// A continuation stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stage {
+    /// Scheme and mesh.
+    pub transcription: Transcription,
+    /// Solver settings.
+    pub settings: SqpSettings,
+}
+
+/// Reads and checks a problem file.
+pub fn load(path: &Path) -> Result<Problem, Diagnostic> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| {
+        Diagnostic::file(
+            &name,
+            format!(
+                "cannot read the problem file: {}",
+                match e.kind() {
+                    std::io::ErrorKind::NotFound => "no such file".to_string(),
+                    _ => e.to_string(),
+                }
+            ),
+        )
+    })?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Diagnostic::file(&name, "the problem file is not UTF-8 text"))?;
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    from_text(&text, &name, dir)
+}
+
+/// Checks problem-file `text`; `name` appears in messages, `dir` resolves relative paths.
+pub fn from_text(text: &str, name: &str, dir: &Path) -> Result<Problem, Diagnostic> {
+    resolve::resolve(text, name, dir)
+}

@@ -1,0 +1,1362 @@
+//! From text to a checked [`Problem`]: parse (syntax and types, with spans), then resolve every
+//! name, file and number, reporting the first problem as a [`Diagnostic`] located at the
+//! offending key or value. Nothing here panics on user data.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use hilltop_body::ModelDescription;
+use hilltop_collocation::{Bounds, Duration, Periodic, Transcription};
+use hilltop_muscle::{Muscle, MuscleError, MuscleModel, MuscleParams};
+use hilltop_sqp::{SqpError, SqpSettings};
+
+use super::diag::{Diagnostic, KeyPath, Seg, Source, improve_serde_message, key_path, suggest};
+use super::model::{
+    ResolvedModel, activation_row, base_params, build_dynamics, contraction_row, dynamics_row,
+};
+use super::names::{expand, is_pattern, list as name_list, matches, substitute};
+use super::schema::{
+    ConstraintKind, DurationSpec, GoalKind, GoalSection, GuessKind, MuscleDefaults, Normalize,
+    ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
+};
+use super::terms::{MAX_TORQUE_COORDINATES, Reference};
+use super::{
+    ConstraintSpec, GoalDetail, GoalSpec, GuessSpec, PhaseSpec, Problem, Stage, TrackItem,
+};
+use crate::sto::{DataTable, Labels, VarRef, degree_factor, parse_table, read_trajectory};
+
+/// Largest mesh accepted (a guard against absurd allocations).
+pub const MAX_INTERVALS: i64 = 100_000;
+
+type R<T> = Result<T, Diagnostic>;
+
+/// FNV-1a, 64 bit: the problem hash over the problem file and every file it reads.
+pub fn fnv1a(chunks: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for c in chunks {
+        for &b in *c {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        // separate files
+        h ^= 0xff;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+struct Ctx<'a> {
+    src: Source<'a>,
+    dir: &'a Path,
+    phase_array: bool,
+    files: Vec<(PathBuf, Vec<u8>)>,
+}
+
+impl Ctx<'_> {
+    fn err(&self, p: &KeyPath, msg: impl Into<String>) -> Diagnostic {
+        self.src.at_path(p, msg)
+    }
+    fn err_key(&self, p: &KeyPath, msg: impl Into<String>) -> Diagnostic {
+        self.src.at_key(p, msg)
+    }
+    fn phase_path(&self, i: usize) -> KeyPath {
+        if self.phase_array {
+            key_path!["phase", i]
+        } else {
+            key_path!["phase"]
+        }
+    }
+    /// Reads a file named at `p` (relative to the problem file's directory).
+    fn read(&mut self, p: &KeyPath, file: &str, what: &str) -> R<(PathBuf, String)> {
+        let full = self.dir.join(file);
+        let bytes = std::fs::read(&full).map_err(|e| {
+            self.err(
+                p,
+                format!(
+                    "cannot read {what} `{file}` (looked for {}): {}",
+                    full.display(),
+                    io_reason(&e)
+                ),
+            )
+        })?;
+        let text = String::from_utf8(bytes.clone())
+            .map_err(|_| self.err(p, format!("{what} `{file}` is not UTF-8 text")))?;
+        self.files.push((full.clone(), bytes));
+        Ok((full, text))
+    }
+}
+
+fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::NotFound => "no such file".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        _ => e.to_string(),
+    }
+}
+
+fn finite(x: f64) -> bool {
+    x.is_finite()
+}
+
+/// Parses and checks problem-file text. `name` is used in messages, `dir` resolves relative
+/// paths.
+pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
+    let src = Source { name, text };
+    let file: ProblemFile = toml::from_str(text).map_err(|e| src.from_toml_error(&e))?;
+    let raw: toml::Table = toml::from_str(text).map_err(|e| src.from_toml_error(&e))?;
+    let phase_array = matches!(raw.get("phase"), Some(toml::Value::Array(_)));
+    let mut cx = Ctx {
+        src,
+        dir,
+        phase_array,
+        files: Vec::new(),
+    };
+
+    let problem_name = file.name.clone().unwrap_or_else(|| {
+        Path::new(name)
+            .file_stem()
+            .map_or("problem".into(), |s| s.to_string_lossy().into_owned())
+    });
+    if problem_name.trim().is_empty() {
+        return Err(cx.err(&key_path!["name"], "expected a non-empty name"));
+    }
+
+    // ---- model
+    let model = resolve_model(&mut cx, &file)?;
+    let built = build_dynamics(&model).map_err(|m| cx.err(&key_path!["model"], m))?;
+    let dynamics = built.dynamics.clone();
+    let state_names: Vec<String> = dynamics.states.iter().map(|v| v.name.clone()).collect();
+    let control_names: Vec<String> = dynamics.controls.iter().map(|v| v.name.clone()).collect();
+    let coords = model.coordinate_names();
+    let muscles = model.muscle_names();
+    let coord_info: Vec<(String, String, bool)> = model
+        .body
+        .coordinates()
+        .iter()
+        .map(|c| (c.name.clone(), c.joint_name.clone(), c.rotational))
+        .collect();
+    let labels = Labels::new(&state_names, &control_names, &coord_info, &muscles);
+    let vars = Vars {
+        states: &state_names,
+        controls: &control_names,
+    };
+
+    // ---- transcription
+    let tr = file.transcription;
+    let intervals = check_intervals(&cx, &key_path!["transcription", "intervals"], tr.intervals)?;
+
+    // ---- phases
+    if file.phase.0.is_empty() {
+        return Err(cx.err(&key_path!["phase"], "expected at least one `[[phase]]`"));
+    }
+    let nphase = file.phase.0.len();
+    let mut phases: Vec<PhaseSpec> = Vec::new();
+    for (i, ph) in file.phase.0.iter().enumerate() {
+        let p = cx.phase_path(i);
+        let pname = ph.name.clone().unwrap_or_else(|| {
+            if nphase == 1 {
+                problem_name.clone()
+            } else {
+                format!("phase{i}")
+            }
+        });
+        if phases.iter().any(|q| q.name == pname) {
+            return Err(cx.err(&p.join("name"), format!("duplicate phase name `{pname}`")));
+        }
+        let duration = match ph.duration {
+            DurationSpec::Fixed(t) => {
+                if !(finite(t) && t > 0.0) {
+                    return Err(cx.err(
+                        &p.join("duration"),
+                        format!("expected a duration > 0 s, found {t}"),
+                    ));
+                }
+                Duration::Fixed(t)
+            }
+            DurationSpec::Free { min, max, guess } => {
+                let dp = p.join("duration");
+                if !(finite(min) && min > 0.0) {
+                    return Err(cx.err(
+                        &dp.join("min"),
+                        format!("expected a minimum duration > 0 s, found {min}"),
+                    ));
+                }
+                if !finite(max) {
+                    return Err(cx.err(
+                        &dp.join("max"),
+                        format!("expected a finite maximum duration, found {max}"),
+                    ));
+                }
+                if min > max {
+                    return Err(cx.err(
+                        &dp.join("min"),
+                        format!("minimum duration {min} s is above the maximum {max} s"),
+                    ));
+                }
+                let g = guess.unwrap_or(0.5 * (min + max));
+                if !(finite(g) && g >= min && g <= max) {
+                    return Err(cx.err(
+                        &dp.join("guess"),
+                        format!("expected a guess in [{min}, {max}] s, found {g}"),
+                    ));
+                }
+                Duration::Free {
+                    bounds: Bounds::new(min, max),
+                    guess: g,
+                }
+            }
+        };
+        // path bounds
+        let mut state_bounds: Vec<Bounds> = dynamics.states.iter().map(|v| v.bounds).collect();
+        let mut control_bounds: Vec<Bounds> = dynamics.controls.iter().map(|v| v.bounds).collect();
+        let set = resolve_map(&cx, &p.join("bounds"), &ph.bounds, &vars, true, |bp, r| {
+            check_range(&cx, bp, *r)
+        })?;
+        for (v, b) in set {
+            match v {
+                VarRef::State(i) => state_bounds[i] = b,
+                VarRef::Control(j) => control_bounds[j] = b,
+            }
+        }
+        // boundary values
+        let mut ends = Vec::new();
+        for key in ["start", "end"] {
+            let map = if key == "start" { &ph.start } else { &ph.end };
+            let mut bounds = vec![Bounds::FREE; state_names.len()];
+            let set = resolve_map(&cx, &p.join(key), map, &vars, false, |bp, v| match *v {
+                ValueOrRange::Value(x) => {
+                    if !finite(x) {
+                        return Err(cx.err(bp, format!("expected a finite value, found {x}")));
+                    }
+                    Ok(Bounds::fixed(x))
+                }
+                ValueOrRange::Range(r) => check_range(&cx, bp, r),
+            })?;
+            for (v, b) in set {
+                let VarRef::State(i) = v else {
+                    unreachable!("states only")
+                };
+                let pb = state_bounds[i];
+                if !b.intersect(&pb).is_valid() {
+                    let key_of = map_key_for(map, &state_names[i]).unwrap_or_default();
+                    return Err(cx.err(
+                        &p.join(key).join(key_of),
+                        format!(
+                            "{key} value{} of `{}` lies outside its bounds [{}, {}]",
+                            if b.lower == b.upper {
+                                format!(" {}", b.lower)
+                            } else {
+                                format!("s [{}, {}]", b.lower, b.upper)
+                            },
+                            state_names[i],
+                            pb.lower,
+                            pb.upper
+                        ),
+                    ));
+                }
+                bounds[i] = b;
+            }
+            ends.push(bounds);
+        }
+        let final_bounds = ends.pop().expect("two");
+        let initial_bounds = ends.pop().expect("two");
+        // equilibrium rows
+        let mut equilibrium = Vec::new();
+        let eq = &ph.equilibrium;
+        for (key, sel, universe, row) in [
+            (
+                "fibers",
+                &eq.fibers,
+                &muscles,
+                contraction_row as fn(&str) -> String,
+            ),
+            ("activations", &eq.activations, &muscles, activation_row),
+            ("coordinates", &eq.coordinates, &coords, dynamics_row),
+        ] {
+            let kind = if key == "coordinates" {
+                "coordinate"
+            } else {
+                "muscle"
+            };
+            let names = select(&cx, &p.join("equilibrium").join(key), sel, universe, kind)?;
+            for n in names {
+                let rname = row(&universe[n]);
+                let r = dynamics
+                    .residual(&rname)
+                    .map_err(|e| cx.err(&p.join("equilibrium").join(key), e.to_string()))?;
+                if !equilibrium.contains(&r) {
+                    equilibrium.push(r);
+                }
+            }
+        }
+        // periodicity
+        let mut periodicity = Vec::new();
+        for (j, per) in ph.periodic.iter().enumerate() {
+            let pp = p.join("periodic").join(j);
+            let starts = per.start.clone().unwrap_or_else(|| per.end.clone());
+            if starts.len() != per.end.len() {
+                return Err(cx.err(
+                    &pp.join("start"),
+                    format!(
+                        "`end` lists {} states and `start` {}; expected lists of equal length \
+                         (entry k of `end` pairs with entry k of `start`)",
+                        per.end.len(),
+                        starts.len()
+                    ),
+                ));
+            }
+            if !finite(per.sign) || !finite(per.offset) {
+                return Err(cx.err(&pp, "expected finite `sign` and `offset`"));
+            }
+            for (k, (e, s)) in per.end.iter().zip(&starts).enumerate() {
+                let ep = pp.join("end").join(k);
+                let sp = pp
+                    .join(if per.start.is_some() { "start" } else { "end" })
+                    .join(k);
+                let hits = expand(e, &state_names);
+                if hits.is_empty() {
+                    return Err(cx.err(&ep, unknown_var(e, &vars, true)));
+                }
+                if hits.len() > 1 && !is_pattern(s) && per.start.is_some() {
+                    return Err(cx.err(
+                        &sp,
+                        format!(
+                            "`{e}` matches {} states but `{s}` names one; use a `*` pattern \
+                             in `start` too",
+                            hits.len()
+                        ),
+                    ));
+                }
+                for (fi, cap) in hits {
+                    let sname = if is_pattern(s) {
+                        substitute(s, cap)
+                    } else {
+                        s.clone()
+                    };
+                    let Some(si) = state_names.iter().position(|n| *n == sname) else {
+                        return Err(cx.err(
+                            &sp,
+                            format!(
+                                "`{s}` gives `{sname}` for `{}`, which is not a state{}",
+                                state_names[fi],
+                                hint(&sname, &state_names)
+                            ),
+                        ));
+                    };
+                    periodicity.push(Periodic {
+                        final_state: fi,
+                        initial_state: si,
+                        sign: per.sign,
+                        offset: per.offset,
+                    });
+                }
+            }
+        }
+        phases.push(PhaseSpec {
+            name: pname,
+            duration,
+            state_bounds,
+            control_bounds,
+            initial_bounds,
+            final_bounds,
+            equilibrium,
+            periodicity,
+        });
+    }
+    let phase_index = |cx: &Ctx, p: &KeyPath, name: &Option<String>| -> R<Vec<usize>> {
+        match name {
+            None => Ok((0..phases.len()).collect()),
+            Some(n) => match phases.iter().position(|ph| &ph.name == n) {
+                Some(i) => Ok(vec![i]),
+                None => {
+                    let names: Vec<String> = phases.iter().map(|p| p.name.clone()).collect();
+                    Err(cx.err(
+                        p,
+                        format!(
+                            "unknown phase `{n}`{} (phases: {})",
+                            hint(n, &names),
+                            name_list(&names)
+                        ),
+                    ))
+                }
+            },
+        }
+    };
+
+    // ---- goals
+    let mut goals: Vec<GoalSpec> = Vec::new();
+    for (j, g) in file.goal.iter().enumerate() {
+        let gp = key_path!["goal", j];
+        check_goal_keys(&cx, &gp, g)?;
+        let weight = g.weight.unwrap_or(1.0);
+        if !(finite(weight) && weight >= 0.0) {
+            return Err(cx.err(
+                &gp.join("weight"),
+                format!("expected a finite weight >= 0, found {weight}"),
+            ));
+        }
+        let on = phase_index(&cx, &gp.join("phase"), &g.phase)?;
+        let name = match &g.name {
+            Some(n) => {
+                if goals.iter().any(|x| &x.name == n) {
+                    return Err(cx.err(&gp.join("name"), format!("duplicate goal name `{n}`")));
+                }
+                n.clone()
+            }
+            None => {
+                let base = g.kind.name().to_string();
+                let mut n = base.clone();
+                let mut k = 2;
+                while goals.iter().any(|x| x.name == n) {
+                    n = format!("{base}_{k}");
+                    k += 1;
+                }
+                n
+            }
+        };
+        let detail = match g.kind {
+            GoalKind::Effort => {
+                let sel = match &g.controls {
+                    Some(list) => names_to_indices(
+                        &cx,
+                        &gp.join("controls"),
+                        list,
+                        &control_names,
+                        "control",
+                    )?,
+                    None => (0..control_names.len()).collect(),
+                };
+                if sel.is_empty() {
+                    return Err(cx.err(&gp, "the model has no controls to penalize"));
+                }
+                let factors = weight_factors(
+                    &cx,
+                    &gp.join("weights"),
+                    g.weights.as_ref(),
+                    &sel,
+                    &control_names,
+                )?;
+                GoalDetail::Effort {
+                    controls: sel.into_iter().zip(factors).collect(),
+                }
+            }
+            GoalKind::TrackStates => {
+                let (table, fp) = read_data(&mut cx, &gp, g)?;
+                let degrees = g.degrees.unwrap_or(table.in_degrees);
+                let mut cols: Vec<Option<usize>> = vec![None; state_names.len()];
+                for (c, l) in table.labels.iter().enumerate() {
+                    if let Some(VarRef::State(i)) = labels.lookup(l) {
+                        cols[i] = Some(c);
+                    }
+                }
+                let sel: Vec<usize> = match &g.states {
+                    Some(list) => {
+                        let sel =
+                            names_to_indices(&cx, &gp.join("states"), list, &state_names, "state")?;
+                        if let Some(&i) = sel.iter().find(|&&i| cols[i].is_none()) {
+                            return Err(cx.err(
+                                &gp.join("states"),
+                                format!(
+                                    "data file `{fp}` has no column for state `{}` (expected \
+                                     `{}` or `{}`; columns: {})",
+                                    state_names[i],
+                                    state_names[i],
+                                    labels.state_labels[i],
+                                    name_list(&table.labels)
+                                ),
+                            ));
+                        }
+                        sel
+                    }
+                    None => (0..state_names.len())
+                        .filter(|&i| cols[i].is_some())
+                        .collect(),
+                };
+                if sel.is_empty() {
+                    return Err(cx.err(
+                        &gp.join("file"),
+                        format!(
+                            "no column of `{fp}` matches a state of the model (columns: {}; \
+                             states: {})",
+                            name_list(&table.labels),
+                            name_list(&state_names)
+                        ),
+                    ));
+                }
+                for &pi in &on {
+                    check_coverage(&cx, &gp.join("file"), &fp, &table.time, &phases[pi])?;
+                }
+                let factors = weight_factors(
+                    &cx,
+                    &gp.join("weights"),
+                    g.weights.as_ref(),
+                    &sel,
+                    &state_names,
+                )?;
+                let times: Arc<[f64]> = table.time.clone().into();
+                let items = sel
+                    .iter()
+                    .zip(factors)
+                    .map(|(&i, w)| {
+                        let f = degree_factor(&labels, i, degrees);
+                        let values: Vec<f64> = table.columns[cols[i].expect("selected")]
+                            .iter()
+                            .map(|v| v * f)
+                            .collect();
+                        TrackItem {
+                            state: i,
+                            factor: w,
+                            reference: Reference {
+                                times: times.clone(),
+                                values: values.into(),
+                            },
+                        }
+                    })
+                    .collect();
+                GoalDetail::TrackStates { items }
+            }
+            GoalKind::TrackTorque => {
+                let Some(c) = &g.coordinate else {
+                    return Err(cx.err(
+                        &gp,
+                        "missing required key `coordinate` for goals of type `track_torque`",
+                    ));
+                };
+                let Some(k) = coords.iter().position(|x| x == c) else {
+                    return Err(cx.err(
+                        &gp.join("coordinate"),
+                        format!(
+                            "unknown coordinate `{c}`{} (coordinates: {})",
+                            hint(c, &coords),
+                            name_list(&coords)
+                        ),
+                    ));
+                };
+                let (table, fp) = read_data(&mut cx, &gp, g)?;
+                let column = g.column.clone().unwrap_or_else(|| "torque".into());
+                let Some(values) = table.column(&column) else {
+                    return Err(cx.err(
+                        &gp.join(if g.column.is_some() { "column" } else { "file" }),
+                        format!(
+                            "data file `{fp}` has no column `{column}`{} (columns: {})",
+                            hint(&column, &table.labels),
+                            name_list(&table.labels)
+                        ),
+                    ));
+                };
+                for &pi in &on {
+                    check_coverage(&cx, &gp.join("file"), &fp, &table.time, &phases[pi])?;
+                }
+                let crossing: Vec<usize> = (0..muscles.len())
+                    .filter(|&m| model.body.muscle_dependencies(m).contains(&k))
+                    .collect();
+                if crossing.is_empty() {
+                    return Err(cx.err(&gp.join("coordinate"), format!("no muscle crosses `{c}`")));
+                }
+                if model.body.nq() > MAX_TORQUE_COORDINATES {
+                    return Err(cx.err(
+                        &gp,
+                        format!(
+                            "torque tracking supports models with at most {MAX_TORQUE_COORDINATES} \
+                             coordinates; this one has {}",
+                            model.body.nq()
+                        ),
+                    ));
+                }
+                GoalDetail::TrackTorque {
+                    coordinate: k,
+                    muscles: crossing,
+                    reference: Reference {
+                        times: table.time.clone().into(),
+                        values: values.to_vec().into(),
+                    },
+                }
+            }
+            GoalKind::MetabolicEnergy => {
+                let sel = match &g.muscles {
+                    Some(list) => {
+                        names_to_indices(&cx, &gp.join("muscles"), list, &muscles, "muscle")?
+                    }
+                    None => (0..muscles.len()).collect(),
+                };
+                if sel.is_empty() {
+                    return Err(cx.err(&gp, "the model has no muscles"));
+                }
+                let scale = match g.normalize.unwrap_or_default() {
+                    Normalize::None => 1.0,
+                    Normalize::BodyMass => model.body.total_mass(),
+                };
+                if !(scale > 0.0 && finite(scale)) {
+                    return Err(cx.err(&gp.join("normalize"), "the model's mass is not > 0"));
+                }
+                GoalDetail::Metabolic {
+                    muscles: sel,
+                    scale,
+                }
+            }
+            GoalKind::FinalTime => GoalDetail::FinalTime,
+        };
+        goals.push(GoalSpec {
+            name,
+            kind: g.kind,
+            weight,
+            phases: on,
+            detail,
+        });
+    }
+
+    // ---- constraints
+    let mut constraints = Vec::new();
+    for (j, c) in file.constraint.iter().enumerate() {
+        let cp = key_path!["constraint", j];
+        let on = phase_index(&cx, &cp.join("phase"), &c.phase)?;
+        match c.kind {
+            ConstraintKind::AverageSpeed => {
+                let Some(i) = coords.iter().position(|x| *x == c.coordinate) else {
+                    return Err(cx.err(
+                        &cp.join("coordinate"),
+                        format!(
+                            "unknown coordinate `{}`{} (coordinates: {})",
+                            c.coordinate,
+                            hint(&c.coordinate, &coords),
+                            name_list(&coords)
+                        ),
+                    ));
+                };
+                let state = state_names
+                    .iter()
+                    .position(|s| *s == coords[i])
+                    .ok_or_else(|| cx.err(&cp.join("coordinate"), "coordinate has no state"))?;
+                check_range(&cx, &cp.join("min"), Range(c.min, c.max))?;
+                constraints.push(ConstraintSpec {
+                    name: format!("average speed {}", c.coordinate),
+                    phases: on,
+                    state,
+                    min: c.min,
+                    max: c.max,
+                });
+            }
+        }
+    }
+
+    // ---- guess
+    let g = &file.guess;
+    let gp = key_path!["guess"];
+    let mut guess_values = vec![None; state_names.len() + control_names.len()];
+    let all_vars: Vec<String> = state_names.iter().chain(&control_names).cloned().collect();
+    for (key, v) in resolve_map(&cx, &gp.join("values"), &g.values, &vars, true, |bp, x| {
+        if finite(*x) {
+            Ok(*x)
+        } else {
+            Err(cx.err(bp, format!("expected a finite value, found {x}")))
+        }
+    })? {
+        let idx = match key {
+            VarRef::State(i) => i,
+            VarRef::Control(j) => state_names.len() + j,
+        };
+        guess_values[idx] = Some(v);
+    }
+    let mut start_end = Vec::new();
+    for key in ["start", "end"] {
+        let map = if key == "start" { &g.start } else { &g.end };
+        let mut v = vec![None; state_names.len()];
+        for (r, x) in resolve_map(&cx, &gp.join(key), map, &vars, false, |bp, x| {
+            if finite(*x) {
+                Ok(*x)
+            } else {
+                Err(cx.err(bp, format!("expected a finite value, found {x}")))
+            }
+        })? {
+            if let VarRef::State(i) = r {
+                v[i] = Some(x);
+            }
+        }
+        start_end.push(v);
+    }
+    let guess_end = start_end.pop().expect("two");
+    let guess_start = start_end.pop().expect("two");
+    let guess_file = match (g.kind, &g.file) {
+        (GuessKind::File, None) => {
+            return Err(cx.err(&gp, "missing required key `file` for `type = \"file\"`"));
+        }
+        (GuessKind::File, Some(f)) => {
+            let (full, text) = cx.read(&gp.join("file"), f, "guess file")?;
+            let table = parse_data(&cx, &gp.join("file"), &full, &text)?;
+            Some((full, table))
+        }
+        (_, Some(_)) => {
+            return Err(cx.err(
+                &gp.join("file"),
+                "`file` needs `type = \"file\"` (the guess type is not `file`)",
+            ));
+        }
+        (_, None) => None,
+    };
+    let _ = all_vars;
+    let guess = GuessSpec {
+        kind: g.kind,
+        values: guess_values,
+        start: guess_start,
+        end: guess_end,
+        average_speeds: g.speeds == SpeedGuess::Average && g.kind == GuessKind::Linear,
+        file: guess_file.map(|(p, t)| {
+            let exact = read_trajectory(&t, &labels);
+            super::GuessFile {
+                path: p,
+                table: t,
+                exact,
+            }
+        }),
+    };
+
+    // ---- solver and stages
+    let solver = file.solver.clone();
+    check_settings(&cx, &solver, |f| key_path!["solver", f])?;
+    let base_table: toml::Table = raw
+        .get("solver")
+        .and_then(|v| v.as_table())
+        .cloned()
+        .unwrap_or_default();
+    let mut stages = Vec::new();
+    if file.stage.is_empty() {
+        stages.push(Stage {
+            transcription: Transcription::new(tr.scheme, intervals),
+            settings: solver.clone(),
+        });
+    }
+    for (j, st) in file.stage.iter().enumerate() {
+        let sp = key_path!["stage", j];
+        let n = match st.intervals {
+            Some(n) => check_intervals(&cx, &sp.join("intervals"), n)?,
+            None => intervals,
+        };
+        let mut merged = base_table.clone();
+        for (k, v) in &st.solver {
+            let mut one = toml::Table::new();
+            one.insert(k.clone(), v.clone());
+            if let Err(e) = toml::Value::Table(one).try_into::<SqpSettings>() {
+                let kp = sp.join("solver").join(k.as_str());
+                let msg = improve_serde_message(e.message().trim());
+                return Err(if msg.starts_with("unknown key") {
+                    cx.err_key(&kp, msg)
+                } else {
+                    cx.err(&kp, msg)
+                });
+            }
+            merged.insert(k.clone(), v.clone());
+        }
+        let settings: SqpSettings = toml::Value::Table(merged).try_into().map_err(|e| {
+            cx.err(
+                &sp.join("solver"),
+                improve_serde_message(e.message().trim()),
+            )
+        })?;
+        check_settings(&cx, &settings, |f| {
+            if st.solver.contains_key(f) {
+                key_path!["stage", j, "solver", f]
+            } else {
+                key_path!["solver", f]
+            }
+        })?;
+        stages.push(Stage {
+            transcription: Transcription::new(st.scheme.unwrap_or(tr.scheme), n),
+            settings,
+        });
+    }
+
+    let mut chunks: Vec<&[u8]> = vec![text.as_bytes()];
+    chunks.extend(cx.files.iter().map(|(_, b)| b.as_slice()));
+    let hash = fnv1a(&chunks);
+    Ok(Problem {
+        name: problem_name,
+        description: file.description.clone(),
+        source: name.to_string(),
+        dir: dir.to_path_buf(),
+        hash,
+        files: cx.files.iter().map(|(p, _)| p.clone()).collect(),
+        model,
+        backend: built.backend,
+        dynamics,
+        labels,
+        phases,
+        goals,
+        constraints,
+        guess,
+        stages,
+    })
+}
+
+fn check_intervals(cx: &Ctx, p: &KeyPath, n: i64) -> R<usize> {
+    if n < 1 {
+        return Err(cx.err(
+            p,
+            format!("expected at least 1 mesh interval (N >= 1), found {n}"),
+        ));
+    }
+    if n > MAX_INTERVALS {
+        return Err(cx.err(
+            p,
+            format!("expected at most {MAX_INTERVALS} mesh intervals, found {n}"),
+        ));
+    }
+    Ok(n as usize)
+}
+
+fn check_range(cx: &Ctx, p: &KeyPath, r: Range) -> R<Bounds> {
+    let Range(lo, hi) = r;
+    if lo.is_nan() || hi.is_nan() {
+        return Err(cx.err(p, format!("expected numbers, found [{lo}, {hi}]")));
+    }
+    if lo > hi {
+        return Err(cx.err(p, format!("lower bound {lo} is above upper bound {hi}")));
+    }
+    Ok(Bounds::new(lo, hi))
+}
+
+fn check_settings(cx: &Ctx, s: &SqpSettings, at: impl Fn(&'static str) -> KeyPath) -> R<()> {
+    match s.validate() {
+        Ok(()) => Ok(()),
+        Err(SqpError::InvalidSettings {
+            field,
+            value,
+            expected,
+        }) => Err(cx.err(&at(field), format!("expected {expected}, found {value}"))),
+        Err(e) => Err(cx.err(&key_path!["solver"], e.to_string())),
+    }
+}
+
+fn hint(name: &str, candidates: &[String]) -> String {
+    match suggest(name, candidates.iter().map(String::as_str)) {
+        Some(s) => format!("; did you mean `{s}`?"),
+        None => String::new(),
+    }
+}
+
+struct Vars<'a> {
+    states: &'a [String],
+    controls: &'a [String],
+}
+
+fn unknown_var(name: &str, vars: &Vars, states_only: bool) -> String {
+    let mut all: Vec<String> = vars.states.to_vec();
+    if !states_only {
+        all.extend(vars.controls.iter().cloned());
+    }
+    if is_pattern(name) {
+        return format!(
+            "pattern `{name}` matches no {}",
+            if states_only { "state" } else { "variable" }
+        );
+    }
+    let kind = if states_only { "state" } else { "variable" };
+    let mut s = format!("unknown {kind} `{name}`{}", hint(name, &all));
+    s.push_str(&format!(" (states: {}", name_list(vars.states)));
+    if !states_only {
+        s.push_str(&format!("; controls: {}", name_list(vars.controls)));
+    }
+    s.push(')');
+    s
+}
+
+/// The key of `map` that sets `name` (exact key first, then the first matching pattern).
+fn map_key_for<V>(map: &BTreeMap<String, V>, name: &str) -> Option<String> {
+    if map.contains_key(name) {
+        return Some(name.to_string());
+    }
+    map.keys().find(|k| matches(k, name).is_some()).cloned()
+}
+
+/// Resolves a map keyed by variable names or patterns: exact names override patterns; two
+/// patterns setting one variable to different values is an error.
+fn resolve_map<V, T: PartialEq + Clone>(
+    cx: &Ctx,
+    p: &KeyPath,
+    map: &BTreeMap<String, V>,
+    vars: &Vars,
+    controls_too: bool,
+    mut check: impl FnMut(&KeyPath, &V) -> R<T>,
+) -> R<Vec<(VarRef, T)>> {
+    let mut exact: Vec<(VarRef, T)> = Vec::new();
+    let mut by_pattern: Vec<(VarRef, T, String)> = Vec::new();
+    for (key, v) in map {
+        let kp = p.join(key.as_str());
+        let value = check(&kp, v)?;
+        let mut hits = Vec::new();
+        for (i, n) in vars.states.iter().enumerate() {
+            if matches(key, n).is_some() {
+                hits.push(VarRef::State(i));
+            }
+        }
+        for (j, n) in vars.controls.iter().enumerate() {
+            if matches(key, n).is_some() {
+                if !controls_too {
+                    if !is_pattern(key) {
+                        return Err(cx.err_key(
+                            &kp,
+                            format!("`{key}` is a control; start and end values are for states"),
+                        ));
+                    }
+                    continue;
+                }
+                hits.push(VarRef::Control(j));
+            }
+        }
+        if hits.is_empty() {
+            return Err(cx.err_key(&kp, unknown_var(key, vars, !controls_too)));
+        }
+        for h in hits {
+            if is_pattern(key) {
+                if let Some((_, other, okey)) = by_pattern.iter().find(|(r, _, _)| *r == h)
+                    && *other != value
+                {
+                    let name = match h {
+                        VarRef::State(i) => &vars.states[i],
+                        VarRef::Control(j) => &vars.controls[j],
+                    };
+                    return Err(cx.err_key(
+                        &kp,
+                        format!(
+                            "`{name}` is matched by both `{okey}` and `{key}` with different \
+                             values; give it explicitly"
+                        ),
+                    ));
+                }
+                by_pattern.push((h, value.clone(), key.clone()));
+            } else {
+                exact.push((h, value.clone()));
+            }
+        }
+    }
+    let mut out: Vec<(VarRef, T)> = Vec::new();
+    for (r, v, _) in by_pattern {
+        if !exact.iter().any(|(e, _)| *e == r) && !out.iter().any(|(o, _)| *o == r) {
+            out.push((r, v));
+        }
+    }
+    out.extend(exact);
+    Ok(out)
+}
+
+/// Indices of `universe` selected by `sel` (names or patterns).
+fn select(
+    cx: &Ctx,
+    p: &KeyPath,
+    sel: &Selection,
+    universe: &[String],
+    kind: &str,
+) -> R<Vec<usize>> {
+    match sel {
+        Selection::None => Ok(Vec::new()),
+        Selection::All => Ok((0..universe.len()).collect()),
+        Selection::Names(list) => names_to_indices(cx, p, list, universe, kind),
+    }
+}
+
+fn names_to_indices(
+    cx: &Ctx,
+    p: &KeyPath,
+    names: &[String],
+    universe: &[String],
+    kind: &str,
+) -> R<Vec<usize>> {
+    let mut out = Vec::new();
+    for (k, n) in names.iter().enumerate() {
+        let hits = expand(n, universe);
+        if hits.is_empty() {
+            let msg = if is_pattern(n) {
+                format!(
+                    "pattern `{n}` matches no {kind} ({kind}s: {})",
+                    name_list(universe)
+                )
+            } else {
+                format!(
+                    "unknown {kind} `{n}`{} ({kind}s: {})",
+                    hint(n, universe),
+                    name_list(universe)
+                )
+            };
+            return Err(cx.err(&p.join(k), msg));
+        }
+        for (i, _) in hits {
+            if !out.contains(&i) {
+                out.push(i);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn weight_factors(
+    cx: &Ctx,
+    p: &KeyPath,
+    weights: Option<&BTreeMap<String, f64>>,
+    sel: &[usize],
+    names: &[String],
+) -> R<Vec<f64>> {
+    let mut f = vec![1.0; sel.len()];
+    let Some(w) = weights else { return Ok(f) };
+    for (key, &v) in w {
+        let kp = p.join(key.as_str());
+        if !(finite(v) && v >= 0.0) {
+            return Err(cx.err(&kp, format!("expected a finite weight >= 0, found {v}")));
+        }
+        let mut any = false;
+        for (slot, &i) in sel.iter().enumerate() {
+            if matches(key, &names[i]).is_some() {
+                // exact keys win over patterns
+                if !is_pattern(key) || !w.contains_key(&names[i]) {
+                    f[slot] = v;
+                }
+                any = true;
+            }
+        }
+        if !any {
+            let chosen: Vec<String> = sel.iter().map(|&i| names[i].clone()).collect();
+            return Err(cx.err_key(
+                &kp,
+                format!(
+                    "`{key}` matches none of this goal's variables{} ({})",
+                    hint(key, &chosen),
+                    name_list(&chosen)
+                ),
+            ));
+        }
+    }
+    Ok(f)
+}
+
+fn check_goal_keys(cx: &Ctx, p: &KeyPath, g: &GoalSection) -> R<()> {
+    let given: [(&str, bool); 10] = [
+        ("controls", g.controls.is_some()),
+        ("weights", g.weights.is_some()),
+        ("file", g.file.is_some()),
+        ("states", g.states.is_some()),
+        ("degrees", g.degrees.is_some()),
+        ("coordinate", g.coordinate.is_some()),
+        ("column", g.column.is_some()),
+        ("muscles", g.muscles.is_some()),
+        ("normalize", g.normalize.is_some()),
+        ("phase", false),
+    ];
+    let allowed: &[&str] = match g.kind {
+        GoalKind::Effort => &["controls", "weights"],
+        GoalKind::TrackStates => &["file", "states", "weights", "degrees"],
+        GoalKind::TrackTorque => &["file", "coordinate", "column"],
+        GoalKind::MetabolicEnergy => &["muscles", "normalize"],
+        GoalKind::FinalTime => &[],
+    };
+    for (key, present) in given {
+        if present && !allowed.contains(&key) {
+            let mut takes = vec!["type", "name", "weight", "phase"];
+            takes.extend(allowed);
+            return Err(cx.err_key(
+                &p.join(key),
+                format!(
+                    "key `{key}` does not apply to goals of type `{}` (they take: {})",
+                    g.kind.name(),
+                    takes.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn read_data(cx: &mut Ctx, gp: &KeyPath, g: &GoalSection) -> R<(DataTable, String)> {
+    let Some(f) = &g.file else {
+        return Err(cx.err(
+            gp,
+            format!(
+                "missing required key `file` for goals of type `{}`",
+                g.kind.name()
+            ),
+        ));
+    };
+    let (full, text) = cx.read(&gp.join("file"), f, "data file")?;
+    let table = parse_data(cx, &gp.join("file"), &full, &text)?;
+    Ok((table, f.clone()))
+}
+
+fn parse_data(cx: &Ctx, p: &KeyPath, full: &Path, text: &str) -> R<DataTable> {
+    let csv = full
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    parse_table(text, csv).map_err(|(line, msg)| {
+        let name = full.display().to_string();
+        if line > 0 {
+            let src = Source { name: &name, text };
+            let start = text
+                .lines()
+                .take(line - 1)
+                .map(|l| l.len() + 1)
+                .sum::<usize>();
+            src.at_span(Some(start..start), &KeyPath::root(), msg)
+        } else {
+            let mut d = cx.err(p, format!("data file `{name}`: {msg}"));
+            d.message = format!("data file `{name}`: {msg}");
+            d
+        }
+    })
+}
+
+fn check_coverage(cx: &Ctx, p: &KeyPath, file: &str, time: &[f64], ph: &PhaseSpec) -> R<()> {
+    let need = match ph.duration {
+        Duration::Fixed(t) => t,
+        Duration::Free { bounds, .. } => bounds.lower,
+    };
+    let (a, b) = (time[0], time[time.len() - 1]);
+    if a > 1e-9 || b < need - 1e-9 {
+        return Err(cx.err(
+            p,
+            format!(
+                "data file `{file}` covers t = [{a}, {b}] s; phase `{}` needs [0, {need}] s (times \
+                 are measured from the phase start)",
+                ph.name
+            ),
+        ));
+    }
+    Ok(())
+}
+
+// ---- model
+
+fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
+    let ms = &file.model;
+    let (desc, origin, where_) = match (&ms.file, &ms.inline) {
+        (Some(_), Some(_)) => {
+            return Err(cx.err(
+                &key_path!["model", "inline"],
+                "give either `file` or `[model.inline]`, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(cx.err(
+                &key_path!["model"],
+                "expected `file = \"models/<name>.toml\"` or a `[model.inline]` model",
+            ));
+        }
+        (Some(f), None) => {
+            let (full, text) = cx.read(&key_path!["model", "file"], f, "model file")?;
+            let name = full.display().to_string();
+            let msrc = Source {
+                name: &name,
+                text: &text,
+            };
+            let desc: ModelDescription =
+                toml::from_str(&text).map_err(|e| msrc.from_toml_error(&e))?;
+            (desc, format!("file {f}"), key_path!["model", "file"])
+        }
+        (None, Some(d)) => (
+            d.clone(),
+            "inline".to_string(),
+            key_path!["model", "inline"],
+        ),
+    };
+    let what = if ms.file.is_some() {
+        format!("model file `{}`", ms.file.as_deref().unwrap_or(""))
+    } else {
+        "inline model".to_string()
+    };
+    let body = hilltop_body::Model::new(desc.clone())
+        .map_err(|e| cx.err(&where_, format!("{what}: {e}")))?;
+    let d = ms.defaults;
+    check_defaults(cx, &d)?;
+    let global = ms.muscle_model.unwrap_or_default();
+    global
+        .validate()
+        .map_err(|e| cx.err(&key_path!["model", "muscle_model"], muscle_message(&e)))?;
+    let global_table = toml::Table::try_from(global).unwrap_or_default();
+    let names: Vec<String> = body.muscles().iter().map(|m| m.name.clone()).collect();
+    for key in ms.muscles.keys() {
+        if !names.contains(key) {
+            return Err(cx.err_key(
+                &key_path!["model", "muscles", key.as_str()],
+                format!(
+                    "unknown muscle `{key}`{} (muscles of the model: {})",
+                    hint(key, &names),
+                    if names.is_empty() {
+                        "none".into()
+                    } else {
+                        name_list(&names)
+                    }
+                ),
+            ));
+        }
+    }
+    let param_fields = muscle_param_fields();
+    let mut muscles = Vec::new();
+    for (mi, m) in body.muscles().iter().enumerate() {
+        let mut params = base_params(&m.params, &d);
+        let mut model = global;
+        let mut from_library = None;
+        let mut overridden: Vec<String> = Vec::new();
+        if let Some(ov) = ms.muscles.get(&m.name) {
+            let mp = key_path!["model", "muscles", m.name.as_str()];
+            if let Some(lib) = ov.get("library") {
+                let Some(lib) = lib.as_str() else {
+                    return Err(cx.err(
+                        &mp.join("library"),
+                        "expected a library muscle name (a string)",
+                    ));
+                };
+                let e = crate::curves::find_muscle(lib)
+                    .map_err(|e| cx.err(&mp.join("library"), format!("{e:#}")))?;
+                params = e.params;
+                from_library = Some(e.name.clone());
+            }
+            if let Some(mm) = ov.get("model") {
+                let Some(mt) = mm.as_table() else {
+                    return Err(cx.err(
+                        &mp.join("model"),
+                        "expected a table of muscle-model choices",
+                    ));
+                };
+                let mut merged = global_table.clone();
+                for (k, v) in mt {
+                    let mut one = toml::Table::new();
+                    one.insert(k.clone(), v.clone());
+                    if let Err(e) = toml::Value::Table(one).try_into::<MuscleModel>() {
+                        let msg = improve_serde_message(e.message().trim());
+                        let kp = mp.join("model").join(k.as_str());
+                        return Err(if msg.starts_with("unknown key") {
+                            cx.err_key(&kp, msg)
+                        } else {
+                            cx.err(&kp, msg)
+                        });
+                    }
+                    merged.insert(k.clone(), v.clone());
+                }
+                model = toml::Value::Table(merged).try_into().map_err(|e| {
+                    cx.err(&mp.join("model"), improve_serde_message(e.message().trim()))
+                })?;
+                model
+                    .validate()
+                    .map_err(|e| cx.err(&mp.join("model"), muscle_message(&e)))?;
+            }
+            let mut json = serde_json::to_value(params).unwrap_or_default();
+            for (k, v) in ov {
+                if k == "library" || k == "model" {
+                    continue;
+                }
+                let kp = mp.join(k.as_str());
+                if !param_fields.iter().any(|f| f == k) {
+                    let mut cands: Vec<String> = vec!["library".into(), "model".into()];
+                    cands.extend(param_fields.iter().cloned());
+                    return Err(cx.err_key(
+                        &kp,
+                        format!(
+                            "unknown key `{k}`{} (expected `library`, `model` or a muscle \
+                             parameter: {})",
+                            hint(k, &cands),
+                            param_fields.join(", ")
+                        ),
+                    ));
+                }
+                let Some(x) = v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) else {
+                    return Err(cx.err(&kp, format!("expected a number, found {}", v.type_str())));
+                };
+                if let Some(obj) = json.as_object_mut() {
+                    obj.insert(k.clone(), serde_json::json!(x));
+                }
+                if !finite(x) {
+                    return Err(cx.err(&kp, format!("expected a finite number, found {x}")));
+                }
+                overridden.push(k.clone());
+            }
+            params = serde_json::from_value::<MuscleParams>(json)
+                .map_err(|e| cx.err(&mp, format!("muscle parameters: {e}")))?;
+        }
+        let muscle = Muscle::new(params, model).map_err(|e| {
+            let field = match &e {
+                MuscleError::InvalidParameter { field, .. } => Some(*field),
+                _ => None,
+            };
+            let mp = key_path!["model", "muscles", m.name.as_str()];
+            match field {
+                Some(f) if overridden.iter().any(|o| o == f) => {
+                    cx.err(&mp.join(f), muscle_message(&e))
+                }
+                _ => match &from_library {
+                    Some(lib) => cx.err(
+                        &mp.join("library"),
+                        format!(
+                            "muscle `{}` (library entry `{lib}`): {}",
+                            m.name,
+                            muscle_message(&e)
+                        ),
+                    ),
+                    None => cx.err(
+                        &where_,
+                        format!("{what}, muscle `{}`: {}", m.name, muscle_message(&e)),
+                    ),
+                },
+            }
+        })?;
+        let _ = mi;
+        muscles.push(muscle);
+    }
+    Ok(ResolvedModel {
+        description: desc,
+        body: Arc::new(body),
+        muscles,
+        origin,
+    })
+}
+
+fn muscle_message(e: &MuscleError) -> String {
+    match e {
+        MuscleError::InvalidParameter {
+            field,
+            value,
+            expected,
+        } => format!("`{field}` = {value}: expected {expected}"),
+        other => other.to_string(),
+    }
+}
+
+fn check_defaults(cx: &Ctx, d: &MuscleDefaults) -> R<()> {
+    let p = key_path!["model", "defaults"];
+    if !(finite(d.vmax) && d.vmax > 0.0) {
+        return Err(cx.err(
+            &p.join("vmax"),
+            format!("expected a finite number > 0, found {}", d.vmax),
+        ));
+    }
+    if !(finite(d.ft) && (0.0..=1.0).contains(&d.ft)) {
+        return Err(cx.err(
+            &p.join("ft"),
+            format!("expected a fraction in [0, 1], found {}", d.ft),
+        ));
+    }
+    if !(finite(d.u0) && d.u0 > 0.0) {
+        return Err(cx.err(
+            &p.join("u0"),
+            format!("expected a finite number > 0, found {}", d.u0),
+        ));
+    }
+    Ok(())
+}
+
+/// The keys of `hilltop_muscle::MuscleParams` (from its serde form).
+pub fn muscle_param_fields() -> Vec<String> {
+    let p = MuscleParams {
+        hill_a: Some(0.25),
+        tau_act: Some(0.01),
+        tau_deact: Some(0.04),
+        ..MuscleParams::DEFAULT
+    };
+    match serde_json::to_value(p) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+        _ => Vec::new(),
+    }
+}
+
+#[allow(dead_code)]
+fn seg_name(s: &Seg) -> String {
+    match s {
+        Seg::Key(k) => k.clone(),
+        Seg::Index(i) => i.to_string(),
+    }
+}
