@@ -10,7 +10,10 @@ fn main() {
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(50);
     let which = args.get(2).cloned().unwrap_or_else(|| "both".into());
     let verbose = args.iter().any(|a| a == "-v");
-    let mut settings = SqpSettings::default();
+    let mut settings: SqpSettings = match std::env::var("SETTINGS") {
+        Ok(j) => serde_json::from_str(&j).expect("SETTINGS must be SqpSettings JSON"),
+        Err(_) => SqpSettings::default(),
+    };
     if let Ok(h) = std::env::var("HESSIAN") {
         settings.hessian = match h.as_str() {
             "exact" => HessianStrategy::ExactRegularized,
@@ -22,6 +25,9 @@ fn main() {
     }
     if std::env::var("NOSCALE").is_ok() {
         settings.scaling = ScalingMethod::None;
+    }
+    if let Ok(f) = std::env::var("FLOOR") {
+        settings.eigenvalue_floor = f.parse().unwrap();
     }
     if let Ok(m) = std::env::var("MAXIT") {
         settings.max_iter = m.parse().unwrap();
@@ -68,6 +74,14 @@ fn main() {
                 sol.stats.total_time.as_secs_f64(),
                 sol.diagnostics.message
             );
+            if verbose {
+                for v in sol.diagnostics.most_violated.iter().take(5) {
+                    println!(
+                        "    violated: {} value {:.3e} [{}, {}]",
+                        v.name, v.value, v.lower, v.upper
+                    );
+                }
+            }
         }
     }
 }
