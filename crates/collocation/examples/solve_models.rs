@@ -42,13 +42,21 @@ fn main() {
     if which != "pendulum" {
         let hm = HangingMass::default();
         let ocp = hm.problem().unwrap();
-        let g = hm.guess(&ocp).unwrap();
+        let g = if std::env::var("EQ").is_ok() {
+            hm.guess_equilibrium(&ocp, 101).unwrap()
+        } else {
+            hm.guess(&ocp).unwrap()
+        };
         problems.push((ocp, g));
     }
     if which != "mass" {
         let p = Pendulum::default();
         let ocp = p.problem().unwrap();
-        let g = p.guess(&ocp).unwrap();
+        let g = if std::env::var("EQ").is_ok() {
+            p.guess_equilibrium(&ocp, 101).unwrap()
+        } else {
+            p.guess(&ocp).unwrap()
+        };
         problems.push((ocp, g));
     }
     for (ocp, g) in &problems {

@@ -157,4 +157,27 @@ impl HangingMass {
             &[0.1],
         )
     }
+
+    /// The stated guess on `nodes` nodes with the fiber length at static equilibrium for the
+    /// guessed activation and depth (a consistent start for the fiber-equilibrium rows).
+    pub fn guess_equilibrium(
+        &self,
+        ocp: &Ocp,
+        nodes: usize,
+    ) -> Result<Trajectory, CollocationError> {
+        let v = (self.y_end - self.y_start) / self.duration;
+        let mut g = Trajectory::linear_guess(
+            &ocp.phases[0],
+            nodes,
+            &[self.y_start, v, 0.1, 1.0],
+            &[self.y_end, v, 0.1, 1.0],
+            &[0.1],
+        )?;
+        let path = LinearPath {
+            l0: 0.0,
+            dl_dq: 1.0,
+        };
+        super::equilibrate_fibers(&mut g, &[(self.muscle()?, path, 2, 3, 0)])?;
+        Ok(g)
+    }
 }

@@ -221,4 +221,33 @@ impl Pendulum {
         }
         Trajectory::linear_guess(&ocp.phases[0], 2, &x0, &x1, &vec![0.1; nm])
     }
+
+    /// The stated guess on `nodes` nodes with every fiber length at static equilibrium for the
+    /// guessed activation and angle (a consistent start for the fiber-equilibrium rows).
+    pub fn guess_equilibrium(
+        &self,
+        ocp: &Ocp,
+        nodes: usize,
+    ) -> Result<Trajectory, CollocationError> {
+        let v = (self.q_end - self.q_start) / self.duration;
+        let nm = self.muscles.len();
+        let mut x0 = vec![self.q_start, v];
+        let mut x1 = vec![self.q_end, v];
+        for _ in 0..nm {
+            x0.extend([0.1, 1.0]);
+            x1.extend([0.1, 1.0]);
+        }
+        let mut g = Trajectory::linear_guess(&ocp.phases[0], nodes, &x0, &x1, &vec![0.1; nm])?;
+        let mut list = Vec::new();
+        for (i, pm) in self.muscles.iter().enumerate() {
+            let muscle = default_muscle(pm.f_max, pm.l_opt, pm.l_slack, pm.ft)?;
+            let path = LinearPath {
+                l0: pm.length_at_zero,
+                dl_dq: -pm.moment_arm,
+            };
+            list.push((muscle, path, 2 + 2 * i, 3 + 2 * i, 0));
+        }
+        super::equilibrate_fibers(&mut g, &list)?;
+        Ok(g)
+    }
 }
