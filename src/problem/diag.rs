@@ -217,8 +217,12 @@ impl Source<'_> {
             .clone()
             .map(|s| path_at_span(self.text, s))
             .unwrap_or_default();
-        let mut message = e.message().trim().to_string();
-        message = improve_serde_message(&message);
+        let mut message = improve_serde_message(e.message().trim());
+        if message == "duplicate key"
+            && let Some(key) = span.as_ref().and_then(|s| self.text.get(s.clone()))
+        {
+            message = format!("duplicate key `{}`: each key may be set once", key.trim());
+        }
         self.at_span(span, &field, message)
     }
 }
@@ -253,12 +257,32 @@ pub fn improve_serde_message(message: &str) -> String {
             return out;
         }
     }
+    if let Some(rest) = message.strip_prefix("invalid type: ")
+        && let Some((found, expected)) = rest.rsplit_once(", expected ")
+    {
+        return format!("expected {}, found {found}", plain_type(expected));
+    }
+    if let Some(rest) = message.strip_prefix("invalid value: ")
+        && let Some((found, expected)) = rest.rsplit_once(", expected ")
+    {
+        return format!("expected {}, found {found}", plain_type(expected));
+    }
     if let Some(rest) = message.strip_prefix("missing field `")
         && let Some((name, _)) = rest.split_once('`')
     {
         return format!("missing required key `{name}`");
     }
     message.to_string()
+}
+
+/// serde's Rust type names in words.
+fn plain_type(t: &str) -> &str {
+    match t {
+        "f64" | "f32" => "a number",
+        "i64" | "i32" | "u64" | "u32" | "usize" | "u8" | "u16" | "i8" | "i16" => "an integer",
+        "a boolean" | "bool" => "`true` or `false`",
+        other => other,
+    }
 }
 
 /// Levenshtein distance (in characters).
@@ -282,8 +306,12 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
+        let (ln, lc) = (name.to_ascii_lowercase(), c.to_ascii_lowercase());
+        let prefix = ln.len().min(lc.len()) >= 3 && (ln.starts_with(&lc) || lc.starts_with(&ln));
         let d = if c.eq_ignore_ascii_case(name) {
             0
+        } else if prefix {
+            1
         } else {
             edit_distance(&name.to_ascii_lowercase(), &c.to_ascii_lowercase()).max(1)
         };
@@ -295,10 +323,8 @@ pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
     best.map(|(_, c)| c)
 }
 
-struct Hit {
-    depth: usize,
-    len: usize,
-    path: Vec<Seg>,
+fn contains(a: &Range<usize>, b: &Range<usize>) -> bool {
+    a.start <= b.start && b.end <= a.end
 }
 
 fn overlaps(a: &Range<usize>, b: &Range<usize>) -> bool {
@@ -308,38 +334,23 @@ fn overlaps(a: &Range<usize>, b: &Range<usize>) -> bool {
     a.start < b.end && b.start < a.end
 }
 
-fn walk<'a>(v: &DeValue<'a>, prefix: &mut Vec<Seg>, err: &Range<usize>, best: &mut Option<Hit>) {
-    let consider = |span: Range<usize>, prefix: &Vec<Seg>, best: &mut Option<Hit>| {
-        if overlaps(&span, err) {
-            let hit = Hit {
-                depth: prefix.len(),
-                len: span.len(),
-                path: prefix.clone(),
-            };
-            let better = match best {
-                None => true,
-                Some(b) => hit.depth > b.depth || (hit.depth == b.depth && hit.len < b.len),
-            };
-            if better {
-                *best = Some(hit);
-            }
-        }
-    };
+/// Collects `(depth, span, path)` of every key and value in the document.
+fn collect(v: &DeValue<'_>, prefix: &mut Vec<Seg>, out: &mut Vec<(Range<usize>, Vec<Seg>)>) {
     match v {
         DeValue::Table(t) => {
             for (k, val) in t.iter() {
                 prefix.push(Seg::Key(k.get_ref().to_string()));
-                consider(k.span(), prefix, best);
-                consider(val.span(), prefix, best);
-                walk(val.get_ref(), prefix, err, best);
+                out.push((k.span(), prefix.clone()));
+                out.push((val.span(), prefix.clone()));
+                collect(val.get_ref(), prefix, out);
                 prefix.pop();
             }
         }
         DeValue::Array(a) => {
             for (i, val) in a.iter().enumerate() {
                 prefix.push(Seg::Index(i));
-                consider(val.span(), prefix, best);
-                walk(val.get_ref(), prefix, err, best);
+                out.push((val.span(), prefix.clone()));
+                collect(val.get_ref(), prefix, out);
                 prefix.pop();
             }
         }
@@ -347,15 +358,30 @@ fn walk<'a>(v: &DeValue<'a>, prefix: &mut Vec<Seg>, err: &Range<usize>, best: &m
     }
 }
 
-/// The deepest key path whose key or value overlaps the byte span `err`.
+/// The key path an error span refers to: the deepest key or value containing the span; if
+/// none does, the deepest one that overlaps it without lying inside it (e.g. a table header
+/// for "missing key" errors); else the document.
 pub fn path_at_span(text: &str, err: Range<usize>) -> KeyPath {
+    if err.is_empty() {
+        // serde reports keys missing from the document itself at 0..0
+        return KeyPath::root();
+    }
     let Ok(doc) = DeTable::parse(text) else {
         return KeyPath::root();
     };
-    let mut best = None;
     let root = DeValue::Table(doc.into_inner());
-    walk(&root, &mut Vec::new(), &err, &mut best);
-    KeyPath(best.map(|h| h.path).unwrap_or_default())
+    let mut nodes = Vec::new();
+    collect(&root, &mut Vec::new(), &mut nodes);
+    let pick = |ok: &dyn Fn(&Range<usize>) -> bool| {
+        nodes
+            .iter()
+            .filter(|(s, _)| ok(s))
+            .max_by(|a, b| a.1.len().cmp(&b.1.len()).then(b.0.len().cmp(&a.0.len())))
+            .map(|(_, p)| p.clone())
+    };
+    let hit =
+        pick(&|s| contains(s, &err)).or_else(|| pick(&|s| overlaps(s, &err) && !contains(&err, s)));
+    KeyPath(hit.unwrap_or_default())
 }
 
 /// The span of the value (or key) at `path`, or of the deepest existing ancestor.
@@ -394,6 +420,10 @@ mod tests {
         );
         assert_eq!(suggest("xyz", ["name", "duration"]), None);
         assert_eq!(suggest("Q", ["q", "qd"]), Some("q"));
+        assert_eq!(
+            suggest("max_iterations", ["tol", "max_iter"]),
+            Some("max_iter")
+        );
     }
 
     #[test]

@@ -172,10 +172,10 @@ fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
             let axis = joint.axis.unwrap_or([0.0, 0.0]);
             let norm = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
             let g_along = (g[0] * axis[0] + g[1] * axis[1]) / norm;
-            if (g_along - hilltop_collocation::models::G).abs() > 1e-12 {
+            let g_across = (g[1] * axis[0] - g[0] * axis[1]) / norm;
+            if !(norm > 0.0 && g_along.is_finite() && g_across == 0.0) {
                 return refuse(format!(
-                    "the hanging mass needs gravity {} m/s^2 along the slider axis, found {g_along}",
-                    hilltop_collocation::models::G
+                    "the hanging mass needs gravity along the slider axis, found {g:?}"
                 ));
             }
             if d.muscles.len() != 1 || !is_identity_path(&d.muscles[0].path, coord) {
@@ -191,6 +191,7 @@ fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
                 l_opt: p.l_opt,
                 l_slack: p.l_slack,
                 ft: p.ft,
+                gravity: g_along,
                 ..HangingMass::default()
             };
             let model = hm.model().map_err(|e| e.to_string())?;
@@ -214,11 +215,12 @@ fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
             )
         }
         JointType::Revolute => {
-            let gz = hilltop_collocation::models::G;
-            if g != [0.0, -gz] || body.com[0] != 0.0 || body.com[1] > 0.0 {
+            if g[0] != 0.0 || g[1].is_nan() || g[1] > 0.0 || body.com[0] != 0.0 || body.com[1] > 0.0
+            {
                 return refuse(format!(
-                    "the pendulum needs gravity [0, -{gz}] and the centre of mass straight below \
-                     the joint at q = 0"
+                    "the pendulum needs gravity [0, -g] and the centre of mass straight below \
+                     the joint at q = 0, found gravity {g:?} and centre of mass {:?}",
+                    body.com
                 ));
             }
             let mut muscles = Vec::new();
@@ -250,6 +252,7 @@ fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
                 com: -body.com[1],
                 inertia_com: body.inertia,
                 muscles,
+                gravity: -g[1],
                 ..Pendulum::default()
             };
             let model = pend.model().map_err(|e| e.to_string())?;

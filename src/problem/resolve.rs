@@ -69,15 +69,23 @@ impl Ctx<'_> {
     }
     /// Reads a file named at `p` (relative to the problem file's directory).
     fn read(&mut self, p: &KeyPath, file: &str, what: &str) -> R<(PathBuf, String)> {
-        let full = self.dir.join(file);
+        let full = if self.dir == Path::new(".") {
+            PathBuf::from(file)
+        } else {
+            self.dir.join(file)
+        };
         let bytes = std::fs::read(&full).map_err(|e| {
             self.err(
                 p,
-                format!(
-                    "cannot read {what} `{file}` (looked for {}): {}",
-                    full.display(),
-                    io_reason(&e)
-                ),
+                if full == Path::new(file) {
+                    format!("cannot read {what} `{file}`: {}", io_reason(&e))
+                } else {
+                    format!(
+                        "cannot read {what} `{file}` (looked for {}): {}",
+                        full.display(),
+                        io_reason(&e)
+                    )
+                },
             )
         })?;
         let text = String::from_utf8(bytes.clone())
@@ -1201,8 +1209,7 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
                         "expected a library muscle name (a string)",
                     ));
                 };
-                let e = crate::curves::find_muscle(lib)
-                    .map_err(|e| cx.err(&mp.join("library"), format!("{e:#}")))?;
+                let e = find_library_muscle(lib).map_err(|msg| cx.err(&mp.join("library"), msg))?;
                 params = e.params;
                 from_library = Some(e.name.clone());
             }
@@ -1303,6 +1310,47 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
         muscles,
         origin,
     })
+}
+
+/// A library entry by qualified name (`gait10dof18musc/soleus_r`) or unambiguous muscle name.
+fn find_library_muscle(
+    name: &str,
+) -> Result<&'static hilltop_muscle::library::LibraryEntry, String> {
+    let entries = hilltop_muscle::library::entries()
+        .map_err(|e| format!("the built-in muscle library is unreadable: {e}"))?;
+    if let Some(e) = entries.iter().find(|e| e.name == name) {
+        return Ok(e);
+    }
+    let same: Vec<_> = entries.iter().filter(|e| e.muscle == name).collect();
+    match same.as_slice() {
+        [one] => Ok(one),
+        [] => {
+            let mut cands: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
+            cands.extend(entries.iter().map(|e| e.muscle.as_str()));
+            let hint = match suggest(name, cands.iter().copied()) {
+                Some(s) => {
+                    let q = entries
+                        .iter()
+                        .find(|e| e.muscle == s)
+                        .map_or(s, |e| e.name.as_str());
+                    format!("; did you mean `{q}`?")
+                }
+                None => String::new(),
+            };
+            Err(format!(
+                "unknown library muscle `{name}`{hint} (`hilltop curves --list-muscles` lists \
+                 the {} entries)",
+                entries.len()
+            ))
+        }
+        many => Err(format!(
+            "library muscle `{name}` is ambiguous; use one of: {}",
+            many.iter()
+                .map(|e| e.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    }
 }
 
 fn muscle_message(e: &MuscleError) -> String {

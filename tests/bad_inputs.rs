@@ -1,0 +1,260 @@
+//! A table of bad problem files: each must fail `hilltop check` with exit code 3 and exactly the
+//! stated first line of the message (file, line, column, field, what was expected).
+
+use std::path::Path;
+use std::process::Command;
+
+/// A valid problem (the pendulum of issue 4 on a coarse mesh); cases edit it.
+const BASE: &str = r#"name = "p"
+[model]
+file = "models/pendulum.toml"
+[transcription]
+intervals = 10
+[[phase]]
+duration = 0.6
+[phase.bounds]
+q = [-0.5, 1.5]
+[phase.start]
+q = 0.0
+[[goal]]
+type = "effort"
+"#;
+
+fn fixture(dir: &Path) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    std::fs::copy(
+        root.join("problems/models/pendulum.toml"),
+        dir.join("models/pendulum.toml"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("short.csv"), "time,q\n0,0\n0.3,0.5\n").unwrap();
+    std::fs::write(dir.join("nan.csv"), "time,q\n0,0\n0.3,nan\n0.6,1\n").unwrap();
+}
+
+fn check(dir: &Path, text: &str) -> (i32, String) {
+    std::fs::write(dir.join("bad.toml"), text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_hilltop"))
+        .args(["check", "bad.toml"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    (
+        out.status.code().unwrap_or(-1),
+        err.lines().next().unwrap_or("").to_string(),
+    )
+}
+
+fn with(extra: &str) -> String {
+    format!("{BASE}{extra}")
+}
+
+#[test]
+fn base_problem_is_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    fixture(dir.path());
+    let (code, err) = check(dir.path(), BASE);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn bad_inputs_have_exact_messages_and_exit_code_3() {
+    let dir = tempfile::tempdir().unwrap();
+    fixture(dir.path());
+    let cases: Vec<(&str, String, &str)> = vec![
+        // ---- malformed TOML
+        (
+            "unclosed inline table",
+            "model = { file = \"models/pendulum.toml\"\n".into(),
+            "error: bad.toml:1:40: unclosed inline table, expected `}`",
+        ),
+        (
+            "missing equals sign",
+            BASE.replace("duration = 0.6", "duration 0.6"),
+            "error: bad.toml:7:10: key with no value, expected `=`",
+        ),
+        (
+            "duplicate key",
+            BASE.replace("duration = 0.6", "duration = 0.6\nduration = 0.7"),
+            "error: bad.toml:8:1: duplicate key `duration`: each key may be set once",
+        ),
+        (
+            "empty file",
+            String::new(),
+            "error: bad.toml:1:1: missing required key `model`",
+        ),
+        // ---- wrong types
+        (
+            "string duration",
+            BASE.replace("duration = 0.6", "duration = \"long\""),
+            "error: bad.toml:7:12: `phase[0].duration`: expected a duration in seconds or a table `{ min = .., max = .., guess = .. }`, found string \"long\"",
+        ),
+        (
+            "fractional intervals",
+            BASE.replace("intervals = 10", "intervals = 2.5"),
+            "error: bad.toml:5:13: `transcription.intervals`: expected an integer, found floating point `2.5`",
+        ),
+        (
+            "bounds not an array",
+            BASE.replace("q = [-0.5, 1.5]", "q = \"wide\""),
+            "error: bad.toml:9:5: `phase[0].bounds.q`: expected `[lower, upper]` (2 numbers), found string \"wide\"",
+        ),
+        (
+            "three-number range",
+            BASE.replace("q = [-0.5, 1.5]", "q = [-0.5, 0.0, 1.5]"),
+            "error: bad.toml:9:5: `phase[0].bounds.q`: expected `[lower, upper]` (2 numbers), found 3 numbers",
+        ),
+        (
+            "string weight",
+            with("weight = \"high\"\n"),
+            "error: bad.toml:14:10: `goal[0].weight`: expected a number, found string \"high\"",
+        ),
+        // ---- unknown keys and values
+        (
+            "unknown top-level key",
+            with("[solverr]\ntol = 1e-6\n"),
+            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`)",
+        ),
+        (
+            "unknown phase key",
+            BASE.replace("duration = 0.6", "duratoin = 0.6"),
+            "error: bad.toml:7:1: `phase[0].duratoin`: unknown key `duratoin`; did you mean `duration`? (expected one of: `name`, `duration`, `bounds`, `start`, `end`, `equilibrium`, `periodic`)",
+        ),
+        (
+            "unknown solver key",
+            with("[solver]\nmax_iterations = 3\n"),
+            "error: bad.toml:15:1: `solver.max_iterations`: unknown key `max_iterations`; did you mean `max_iter`? (expected one of: `tol`, `constr_viol_tol`, `acceptable_tol`, `acceptable_constr_viol_tol`, `acceptable_iter`, `max_iter`, `time_limit`, `hessian`, `scaling`, `scaling_max_gradient`, `scaling_min_factor`, `infinity`, `eigenvalue_floor`, `regularization_init`, `regularization_min`, `regularization_max`, `regularization_increase`, `regularization_decrease`, `curvature_threshold`, `bfgs_max_variables`, `penalty_init`, `penalty_max`, `armijo`, `backtrack`, `min_step`, `second_order_correction`, `qp_max_iter`, `qp_tol`)",
+        ),
+        (
+            "unknown scheme",
+            BASE.replace("intervals = 10", "intervals = 10\nscheme = \"trapezoid\""),
+            "error: bad.toml:6:10: `transcription.scheme`: unknown value `trapezoid`; did you mean `trapezoidal`? (expected one of: `backward_euler`, `midpoint`, `trapezoidal`)",
+        ),
+        (
+            "unknown goal type",
+            BASE.replace("type = \"effort\"", "type = \"efort\""),
+            "error: bad.toml:13:8: `goal[0].type`: unknown value `efort`; did you mean `effort`? (expected one of: `effort`, `track_states`, `track_torque`, `metabolic_energy`, `final_time`)",
+        ),
+        (
+            "key not used by the goal type",
+            with("file = \"short.csv\"\n"),
+            "error: bad.toml:14:1: `goal[0].file`: key `file` does not apply to goals of type `effort` (they take: type, name, weight, phase, controls, weights)",
+        ),
+        // ---- invalid values
+        (
+            "no mesh intervals",
+            BASE.replace("intervals = 10", "intervals = 0"),
+            "error: bad.toml:5:13: `transcription.intervals`: expected at least 1 mesh interval (N >= 1), found 0",
+        ),
+        (
+            "negative duration",
+            BASE.replace("duration = 0.6", "duration = -1"),
+            "error: bad.toml:7:12: `phase[0].duration`: expected a duration > 0 s, found -1",
+        ),
+        (
+            "NaN start value",
+            BASE.replace("q = 0.0", "q = nan"),
+            "error: bad.toml:11:5: `phase[0].start.q`: expected a finite value, found NaN",
+        ),
+        (
+            "non-positive optimal fiber length",
+            with("[model.muscles.muscle1]\nl_opt = -0.1\n"),
+            "error: bad.toml:15:9: `model.muscles.muscle1.l_opt`: `l_opt` = -0.1: expected a finite number > 0",
+        ),
+        (
+            "negative tolerance",
+            with("[solver]\ntol = -1\n"),
+            "error: bad.toml:15:7: `solver.tol`: expected a finite number > 0, found -1",
+        ),
+        (
+            "negative goal weight",
+            with("weight = -2\n"),
+            "error: bad.toml:14:10: `goal[0].weight`: expected a finite weight >= 0, found -2",
+        ),
+        (
+            "unknown library muscle",
+            with("[model.muscles.muscle1]\nlibrary = \"soleos\"\n"),
+            "error: bad.toml:15:11: `model.muscles.muscle1.library`: unknown library muscle `soleos`; did you mean `ward2009/soleus`? (`hilltop curves --list-muscles` lists the 70 entries)",
+        ),
+        // ---- missing files
+        (
+            "missing model file",
+            BASE.replace("models/pendulum.toml", "models/pendulm.toml"),
+            "error: bad.toml:3:8: `model.file`: cannot read model file `models/pendulm.toml`: no such file",
+        ),
+        (
+            "missing data file",
+            with("[[goal]]\ntype = \"track_states\"\nfile = \"nope.sto\"\n"),
+            "error: bad.toml:16:8: `goal[1].file`: cannot read data file `nope.sto`: no such file",
+        ),
+        (
+            "missing guess file",
+            with("[guess]\ntype = \"file\"\nfile = \"old/solution.sto\"\n"),
+            "error: bad.toml:16:8: `guess.file`: cannot read guess file `old/solution.sto`: no such file",
+        ),
+        // ---- inconsistent bounds and names
+        (
+            "lower above upper",
+            BASE.replace("q = [-0.5, 1.5]", "q = [1.5, -0.5]"),
+            "error: bad.toml:9:5: `phase[0].bounds.q`: lower bound 1.5 is above upper bound -0.5",
+        ),
+        (
+            "start outside bounds",
+            BASE.replace("q = 0.0", "q = 2.0"),
+            "error: bad.toml:11:5: `phase[0].start.q`: start value 2 of `q` lies outside its bounds [-0.5, 1.5]",
+        ),
+        (
+            "free duration min above max",
+            BASE.replace("duration = 0.6", "duration = { min = 0.8, max = 0.4 }"),
+            "error: bad.toml:7:20: `phase[0].duration.min`: minimum duration 0.8 s is above the maximum 0.4 s",
+        ),
+        (
+            "unknown coordinate",
+            BASE.replace("q = [-0.5, 1.5]", "qq = [-0.5, 1.5]"),
+            "error: bad.toml:9:1: `phase[0].bounds.qq`: unknown variable `qq`; did you mean `q`? (states: q, q_dot, muscle1_a, muscle1_l, muscle2_a, muscle2_l; controls: muscle1_e, muscle2_e)",
+        ),
+        (
+            "unknown muscle",
+            with("[model.muscles.musle1]\nl_opt = 0.1\n"),
+            "error: bad.toml:14:16: `model.muscles.musle1`: unknown muscle `musle1`; did you mean `muscle1`? (muscles of the model: muscle1, muscle2)",
+        ),
+        (
+            "periodicity lists of different length",
+            with("[[phase.periodic]]\nend = [\"q\", \"q_dot\"]\nstart = [\"q\"]\n"),
+            "error: bad.toml:16:9: `phase[0].periodic[0].start`: `end` lists 2 states and `start` 1; expected lists of equal length (entry k of `end` pairs with entry k of `start`)",
+        ),
+        (
+            "tracking data too short",
+            with("[[goal]]\ntype = \"track_states\"\nfile = \"short.csv\"\n"),
+            "error: bad.toml:16:8: `goal[1].file`: data file `short.csv` covers t = [0, 0.3] s; phase `p` needs [0, 0.6] s (times are measured from the phase start)",
+        ),
+        (
+            "NaN in a data file",
+            with("[[goal]]\ntype = \"track_states\"\nfile = \"nan.csv\"\n"),
+            "error: nan.csv:3:1: column `q` is NaN; expected finite numbers",
+        ),
+        (
+            "no model",
+            BASE.replace("[model]\nfile = \"models/pendulum.toml\"\n", ""),
+            "error: bad.toml:1:1: missing required key `model`",
+        ),
+    ];
+    assert!(cases.len() >= 20);
+    let mut failures = Vec::new();
+    for (what, text, expected) in &cases {
+        let (code, first) = check(dir.path(), text);
+        if code != 3 || first != *expected {
+            failures.push(format!(
+                "{what}: exit {code}\n    got:      {first}\n    expected: {expected}"
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases differ:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+}
