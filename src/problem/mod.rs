@@ -224,6 +224,36 @@ pub fn load(path: &Path) -> Result<Problem, Diagnostic> {
     from_text(&text, &name, dir)
 }
 
+/// Runs the loader and everything `check` does after it on arbitrary bytes, for fuzzing
+/// (`fuzz/` and `tests/fuzz_loader.rs`): any input must give `Ok` or a diagnostic, never a
+/// panic. Meshes above 200 intervals are not transcribed (to keep runs short). Returns whether
+/// the input loaded.
+pub fn fuzz_one(data: &[u8], dir: &Path) -> bool {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return false;
+    };
+    match from_text(text, "fuzz.toml", dir) {
+        Ok(p) => {
+            let ocp = build_ocp(&p);
+            let _ = build_guess(&p, &ocp, None);
+            for st in &p.stages {
+                if st.transcription.intervals <= 200
+                    && let Ok(nlp) =
+                        hilltop_collocation::CollocationNlp::new(&ocp, st.transcription)
+                {
+                    let guess = build_guess(&p, &ocp, None);
+                    let _ = nlp.initial_guess(&guess);
+                }
+            }
+            true
+        }
+        Err(d) => {
+            let _ = d.to_string();
+            false
+        }
+    }
+}
+
 /// Checks problem-file `text`; `name` appears in messages, `dir` resolves relative paths.
 pub fn from_text(text: &str, name: &str, dir: &Path) -> Result<Problem, Diagnostic> {
     resolve::resolve(text, name, dir)
