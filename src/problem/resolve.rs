@@ -298,6 +298,8 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                 }
             }
         }
+        // rows in model order (the order the residual rows have)
+        equilibrium.sort_unstable();
         // periodicity
         let mut periodicity = Vec::new();
         for (j, per) in ph.periodic.iter().enumerate() {

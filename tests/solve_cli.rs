@@ -1,0 +1,316 @@
+//! `hilltop check` and `hilltop solve` on the example problems: outputs, exit codes, failure
+//! and Ctrl-C handling, equality with hilltop-collocation's built-in problems.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use hilltop::problem::{build_guess, build_ocp, load};
+use hilltop::solve::{RunOptions, run_stages};
+use hilltop::sto::{parse_table, read_trajectory};
+use hilltop_collocation::models::{HangingMass, Pendulum};
+use hilltop_collocation::{Scheme, Transcription};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn hilltop(args: &[&str], cwd: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hilltop"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A copy of an example problem next to the real `models/` folder, with some lines replaced.
+fn variant(dir: &Path, example: &str, edits: &[(&str, &str)], extra: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join("problems").join(example)).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{a}");
+        text = text.replace(a, b);
+    }
+    text.push_str(extra);
+    // resolve `models/...` against the repository's problems folder
+    text = text.replace(
+        "file = \"models/",
+        &format!("file = \"{}/problems/models/", root().display()),
+    );
+    let p = dir.join(example);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn check_runs_on_every_example() {
+    for ex in ["hanging_mass.toml", "pendulum.toml"] {
+        let (code, out, err) = hilltop(&["check", &format!("problems/{ex}")], &root());
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("is valid"), "{out}");
+        // sizes of the issue-4 problems at N = 50, backward Euler: (N + 1) nx + N nu variables,
+        // N nx dynamics rows plus the equilibrium rows
+        let (nx, nu, eq) = if ex.starts_with("hanging") {
+            (4, 1, 2)
+        } else {
+            (6, 2, 2)
+        };
+        let line = out.lines().find(|l| l.starts_with("stage 1/1")).unwrap();
+        assert!(
+            line.contains(&format!(
+                "{} variables, {} constraints",
+                51 * nx + 50 * nu,
+                50 * nx + eq
+            )),
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn problem_files_are_exactly_the_builtin_problems() {
+    // Same transcription, same guess, same settings: the SQP iterates must coincide, so the
+    // objective after a few iterations is bitwise equal to hilltop-collocation's built-in
+    // problem solved directly.
+    let mut settings = hilltop_sqp::SqpSettings::default();
+    settings.max_iter = 4;
+    for (file, builtin) in [
+        ("problems/hanging_mass.toml", {
+            let hm = HangingMass::default();
+            let ocp = hm.problem().unwrap();
+            let g = hm.guess(&ocp).unwrap();
+            (ocp, g)
+        }),
+        ("problems/pendulum.toml", {
+            let pe = Pendulum::default();
+            let ocp = pe.problem().unwrap();
+            let g = pe.guess(&ocp).unwrap();
+            (ocp, g)
+        }),
+    ] {
+        let mut p = load(&root().join(file)).unwrap();
+        for scheme in Scheme::ALL {
+            let tr = Transcription::new(scheme, 12);
+            p.stages[0].transcription = tr;
+            p.stages[0].settings = settings.clone();
+            let ours = run_stages(&p, None, &RunOptions::default()).unwrap();
+            let theirs = hilltop_collocation::solve(
+                &builtin.0,
+                tr,
+                std::slice::from_ref(&builtin.1),
+                settings.clone(),
+            )
+            .unwrap();
+            let o = ours.last();
+            assert_eq!(
+                o.stats.iterations, theirs.stats.iterations,
+                "{file} {scheme:?}"
+            );
+            assert_eq!(
+                o.objective.to_bits(),
+                theirs.objective.to_bits(),
+                "{file} {scheme:?}"
+            );
+            assert_eq!(o.trajectories[0].states, theirs.trajectories[0].states);
+            // the objective breakdown is the single effort goal
+            assert_eq!(o.breakdown.len(), 1);
+            assert_eq!(o.breakdown[0].0, "effort");
+            assert!((o.breakdown[0].1 - o.objective).abs() <= 1e-15 * o.objective.abs());
+        }
+    }
+}
+
+#[test]
+fn failed_solve_writes_its_last_iterate_marked_failed() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = variant(
+        dir.path(),
+        "pendulum.toml",
+        &[("intervals = 50", "intervals = 10")],
+        "\n[solver]\nmax_iter = 3\n",
+    );
+    let out = dir.path().join("out");
+    let (code, stdout, stderr) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 4, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("the solver did not converge (iteration_limit"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains(" iter "),
+        "--quiet prints no iteration table: {stderr}"
+    );
+    for f in [
+        "solution.sto",
+        "solution.csv",
+        "summary.json",
+        "coordinates.svg",
+        "activations.svg",
+        "muscle_forces.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // no temporary files left
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".tmp"))
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "iteration_limit");
+    assert_eq!(summary["success"], false);
+    assert_eq!(summary["exit_code"], 4);
+    assert_eq!(summary["iterations"], 3);
+    assert_eq!(summary["settings"]["max_iter"], 3);
+    assert_eq!(summary["goals"][0]["name"], "effort");
+    let obj = summary["objective"].as_f64().unwrap();
+    assert_eq!(summary["goals"][0]["value"].as_f64().unwrap(), obj);
+    assert_eq!(summary["problem_hash"].as_str().unwrap().len(), 16);
+    for k in ["evaluation_s", "qp_s", "other_s", "total_s"] {
+        assert!(summary["timings"][k].as_f64().unwrap() >= 0.0, "{k}");
+    }
+    assert!(summary["max_constraint_violation"].as_f64().unwrap() >= 0.0);
+    // the .sto file is marked failed and reads back into the CSV's numbers
+    let sto = std::fs::read_to_string(out.join("solution.sto")).unwrap();
+    assert!(sto.contains("\nhilltop_status=failed\n"));
+    let p = load(&f).unwrap();
+    let tr = read_trajectory(&parse_table(&sto, false).unwrap(), &p.labels).unwrap();
+    assert_eq!(tr.time.len(), 11);
+    let csv = parse_table(
+        &std::fs::read_to_string(out.join("solution.csv")).unwrap(),
+        true,
+    )
+    .unwrap();
+    assert_eq!(csv.column("q").unwrap(), tr.state("q").unwrap().as_slice());
+    assert_eq!(
+        csv.column("muscle2_e").unwrap()[1..],
+        tr.control("muscle2_e").unwrap()[..]
+    );
+    // the SVG plots are SVG documents
+    let svg = std::fs::read_to_string(out.join("activations.svg")).unwrap();
+    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"));
+    assert!(svg.contains("muscle1") && svg.contains("excitation"));
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_at_the_end_of_an_iteration_and_writes_the_iterate() {
+    let dir = tempfile::tempdir().unwrap();
+    // a fine mesh so that iterations take a while
+    let f = variant(
+        dir.path(),
+        "pendulum.toml",
+        &[
+            ("intervals = 50", "intervals = 1500"),
+            ("scheme = \"backward_euler\"", "scheme = \"trapezoidal\""),
+        ],
+        "",
+    );
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hilltop"))
+        .args(["solve", f.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = BufReader::new(stderr).lines();
+    // wait for the first iteration line after the header
+    let mut seen = Vec::new();
+    for l in lines.by_ref() {
+        let l = l.unwrap();
+        let first = l.split_whitespace().next().unwrap_or("").to_string();
+        seen.push(l);
+        if first == "1" {
+            break;
+        }
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+    let code = child.wait().unwrap().code();
+    assert_eq!(code, Some(5), "{seen:?}\n{rest:?}");
+    assert!(rest.iter().any(|l| l.contains("interrupted")), "{rest:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    assert_eq!(summary["interrupted"], true);
+    assert_eq!(summary["exit_code"], 5);
+    let sto = std::fs::read_to_string(out.join("solution.sto")).unwrap();
+    assert!(sto.contains("\nhilltop_status=interrupted\n"));
+    let n = summary["iterations"].as_u64().unwrap();
+    assert!(
+        n >= 1,
+        "stopped at an iteration end, after the one that was running"
+    );
+}
+
+#[test]
+fn bad_command_lines_and_missing_files_have_distinct_codes() {
+    let (code, _, err) = hilltop(&["solve"], &root());
+    assert_eq!(code, 2, "{err}");
+    let (code, _, err) = hilltop(&["check", "no/such/file.toml"], &root());
+    assert_eq!(code, 3);
+    assert_eq!(
+        err.lines().next().unwrap(),
+        "error: no/such/file.toml: cannot read the problem file: no such file"
+    );
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            "problems/pendulum.toml",
+            "--guess",
+            "nope.sto",
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 3);
+    assert_eq!(
+        err.lines().next().unwrap(),
+        "error: nope.sto: cannot read the guess file: no such file"
+    );
+}
+
+#[test]
+fn guesses_from_files_fill_missing_variables() {
+    // a CSV guess with only the coordinate: the other variables come from [guess]
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("q.csv");
+    std::fs::write(&csv, "time,q\n0,0\n0.3,0.2\n0.6,1\n").unwrap();
+    let p = load(&root().join("problems/pendulum.toml")).unwrap();
+    let ocp = build_ocp(&p);
+    let table = parse_table(&std::fs::read_to_string(&csv).unwrap(), true).unwrap();
+    let g = &build_guess(&p, &ocp, Some(&table))[0];
+    assert_eq!(g.time, [0.0, 0.3, 0.6]);
+    assert_eq!(g.state("q").unwrap(), [0.0, 0.2, 1.0]);
+    assert_eq!(g.state("muscle1_a").unwrap(), [0.1; 3]);
+    assert_eq!(g.control("muscle2_e").unwrap(), [0.1; 3]);
+    // the average-speed rule of [guess] for the missing speed
+    let v = 1.0 / 0.6;
+    assert!(
+        g.state("q_dot")
+            .unwrap()
+            .iter()
+            .all(|x| (x - v).abs() < 1e-15)
+    );
+}
