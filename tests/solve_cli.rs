@@ -76,8 +76,10 @@ fn problem_files_are_exactly_the_builtin_problems() {
     // Same transcription, same guess, same settings: the SQP iterates must coincide, so the
     // objective after a few iterations is bitwise equal to hilltop-collocation's built-in
     // problem solved directly.
-    let mut settings = hilltop_sqp::SqpSettings::default();
-    settings.max_iter = 4;
+    let settings = hilltop_sqp::SqpSettings {
+        max_iter: 4,
+        ..Default::default()
+    };
     for (file, builtin) in [
         ("problems/hanging_mass.toml", {
             let hm = HangingMass::default();
