@@ -798,6 +798,23 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
     })
 }
 
+/// Resolves only the `[model]` part of problem-file `text` (skeleton and muscles, before the
+/// dynamics are built): for tests and tools that inspect muscle parameters.
+pub fn resolve_model_only(text: &str, dir: &Path) -> R<ResolvedModel> {
+    let src = Source {
+        name: "problem",
+        text,
+    };
+    let file: ProblemFile = toml::from_str(text).map_err(|e| src.from_toml_error(&e))?;
+    let mut cx = Ctx {
+        src,
+        dir,
+        phase_array: true,
+        files: Vec::new(),
+    };
+    resolve_model(&mut cx, &file)
+}
+
 fn check_intervals(cx: &Ctx, p: &KeyPath, n: i64) -> R<usize> {
     if n < 1 {
         return Err(cx.err(
