@@ -1,10 +1,11 @@
 //! Pattern once, fill many: cost of one Jacobian + Lagrangian-Hessian fill of the transcribed
 //! test problems, per problem and per evaluation point, next to a plain constraint evaluation.
-//! Benchmark ids carry the variable, row and nonzero counts.
+//! Sizes (variables, rows, nonzeros, blocks) are printed to stderr; throughput is per
+//! evaluation point (node or interval), so `thrpt` reads as points per second.
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hilltop_collocation::models::{HangingMass, Pendulum};
 use hilltop_collocation::{CollocationNlp, Ocp, Scheme, Transcription, random_point};
 use hilltop_sqp::Nlp;
@@ -18,17 +19,18 @@ fn bench_problem(c: &mut Criterion, ocp: &Ocp, n_int: usize) {
         let mut jv = vec![0.0; s.jacobian_nnz];
         let mut hv = vec![0.0; s.hessian_nnz];
         let points = nlp.layout(0).points().len();
-        let id = format!(
-            "{}/{}/N={n_int} (n={}, m={}, jac_nnz={}, hess_nnz={}, blocks={}, points={points})",
-            ocp.name,
-            scheme.name(),
+        let id = format!("{}/{}/N={n_int}", ocp.name.replace(' ', "_"), scheme.name());
+        eprintln!(
+            "{id}: n={} m={} jac_nnz={} hess_nnz={} blocks={} instances={} points={points}",
             s.variables,
             s.constraints,
             s.jacobian_nnz,
             s.hessian_nnz,
-            s.hessian_blocks
+            s.hessian_blocks,
+            s.instances
         );
         let mut g = c.benchmark_group(id);
+        g.throughput(Throughput::Elements(points as u64));
         g.bench_function("constraints", |b| {
             b.iter(|| nlp.constraints(black_box(&x), &mut cv).unwrap())
         });
@@ -41,7 +43,7 @@ fn bench_problem(c: &mut Criterion, ocp: &Ocp, n_int: usize) {
                     .unwrap()
             })
         });
-        g.bench_function("jacobian+hessian", |b| {
+        g.bench_function("jac+hess", |b| {
             b.iter(|| {
                 nlp.jacobian_values(black_box(&x), &mut jv).unwrap();
                 nlp.hessian_values(black_box(&x), 1.0, &lambda, &mut hv)

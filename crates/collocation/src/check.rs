@@ -217,9 +217,9 @@ fn lagrangian_gradient<N: Nlp + ?Sized>(
     nlp.gradient(x, out)?;
     out.iter_mut().for_each(|g| *g *= sigma);
     nlp.jacobian_values(x, jv)?;
-    for j in 0..jp.ncols {
+    for (j, o) in out.iter_mut().enumerate().take(jp.ncols) {
         for k in jp.colptr[j]..jp.colptr[j + 1] {
-            out[j] += jv[k] * lambda[jp.rowval[k]];
+            *o += jv[k] * lambda[jp.rowval[k]];
         }
     }
     Ok(())
@@ -254,11 +254,13 @@ pub fn check_derivatives<N: Nlp + ?Sized>(
     // Full symmetric Hessian columns from the upper triangle: H[i][j] for i in col j.
     let mut hcols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     for j in 0..n {
-        for k in hp.colptr[j]..hp.colptr[j + 1] {
-            let i = hp.rowval[k];
-            hcols[j].push((i, hv[k]));
+        for (&i, &v) in hp.rowval[hp.colptr[j]..hp.colptr[j + 1]]
+            .iter()
+            .zip(&hv[hp.colptr[j]..hp.colptr[j + 1]])
+        {
+            hcols[j].push((i, v));
             if i != j {
-                hcols[i].push((j, hv[k]));
+                hcols[i].push((j, v));
             }
         }
     }

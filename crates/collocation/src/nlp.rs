@@ -1077,8 +1077,8 @@ impl CollocationNlp {
         (&self.x_lower, &self.x_upper)
     }
 
-    /// Lower and upper constraint bounds.
-    pub fn constraint_bounds_ref(&self) -> (&[f64], &[f64]) {
+    /// Lower and upper constraint (row) bounds.
+    pub fn row_bounds(&self) -> (&[f64], &[f64]) {
         (&self.c_lower, &self.c_upper)
     }
 

@@ -210,7 +210,7 @@ impl Model {
         }
         let mut covered = vec![false; self.residuals.len()];
         for t in &self.terms {
-            check_spec(t, self, false, |r| err(r))?;
+            check_spec(t, self, false, err)?;
             if t.rows.len() != t.num_outputs() {
                 return Err(err(format!(
                     "term '{}' has {} outputs but names {} rows",
@@ -651,7 +651,9 @@ impl Phase {
                             values.len()
                         )));
                     }
-                    if times.windows(2).any(|w| !(w[1] > w[0]))
+                    if times
+                        .windows(2)
+                        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
                         || values.iter().any(|v| !v.is_finite())
                     {
                         return Err(err(
@@ -710,7 +712,11 @@ impl Phase {
                         c.upper.len()
                     )));
                 }
-                if c.lower.iter().zip(&c.upper).any(|(l, u)| !(l <= u)) {
+                if c.lower
+                    .iter()
+                    .zip(&c.upper)
+                    .any(|(l, u)| l.is_nan() || u.is_nan() || l > u)
+                {
                     return Err(err(format!(
                         "constraint '{}' has empty bounds",
                         c.spec.name
@@ -811,9 +817,12 @@ impl Ocp {
         }
         for pr in &self.priors {
             if pr.parameter >= self.parameters.len()
-                || !(pr.sd > 0.0 && pr.sd.is_finite())
+                || pr.sd.is_nan()
+                || pr.sd <= 0.0
+                || !pr.sd.is_finite()
                 || !pr.mean.is_finite()
-                || !(pr.weight.is_finite() && pr.weight >= 0.0)
+                || !pr.weight.is_finite()
+                || pr.weight < 0.0
             {
                 return Err(err(format!(
                     "prior {pr:?}: expected an existing parameter, finite mean, sd > 0, weight >= 0"

@@ -202,14 +202,14 @@ impl CollocationNlp {
         z[self.param_offset..].copy_from_slice(&self.param_guess);
         for (ph, tr) in self.phases.iter().zip(trajectories) {
             let lay = &ph.layout;
-            let t_new = match lay.duration {
-                Some(d) => {
-                    z[d] = tr.duration;
-                    tr.duration
-                }
-                None => ph.duration.nominal(),
-            };
-            if !(tr.duration > 0.0) || tr.time.len() < 2 || tr.states.len() != tr.time.len() {
+            if let Some(d) = lay.duration {
+                z[d] = tr.duration;
+            }
+            if tr.duration.is_nan()
+                || tr.duration <= 0.0
+                || tr.time.len() < 2
+                || tr.states.len() != tr.time.len()
+            {
                 return Err(CollocationError::InvalidGuess(format!(
                     "trajectory '{}' needs a positive duration and >= 2 state samples",
                     tr.phase
@@ -264,7 +264,6 @@ impl CollocationNlp {
                     z[self.param_offset + g] = *v;
                 }
             }
-            let _ = t_new;
         }
         Ok(z)
     }

@@ -40,7 +40,12 @@ fn activation(m: &M, a: f64, adot: f64, e: f64) -> f64 {
 
 /// Hanging mass residual rows [kinematics, mass, activation, contraction].
 fn mass_rows(x: &[f64], xd: &[f64], u: &[f64]) -> Vec<f64> {
-    let m = M { f_max: 400.0, l_opt: 0.1, l_slack: 0.2, ft: 0.5 };
+    let m = M {
+        f_max: 400.0,
+        l_opt: 0.1,
+        l_slack: 0.2,
+        ft: 0.5,
+    };
     let (y, v, a, l) = (x[0], x[1], x[2], x[3]);
     vec![
         xd[0] - v,
@@ -53,8 +58,26 @@ fn mass_rows(x: &[f64], xd: &[f64], u: &[f64]) -> Vec<f64> {
 /// Pendulum rows [kinematics, joint, act 1, contr 1, act 2, contr 2].
 fn pendulum_rows(x: &[f64], xd: &[f64], u: &[f64]) -> Vec<f64> {
     let ms = [
-        (0.04, 0.3525, M { f_max: 1500.0, l_opt: 0.08, l_slack: 0.25, ft: 0.5 }),
-        (-0.03, 0.287, M { f_max: 1000.0, l_opt: 0.10, l_slack: 0.20, ft: 0.3 }),
+        (
+            0.04,
+            0.3525,
+            M {
+                f_max: 1500.0,
+                l_opt: 0.08,
+                l_slack: 0.25,
+                ft: 0.5,
+            },
+        ),
+        (
+            -0.03,
+            0.287,
+            M {
+                f_max: 1000.0,
+                l_opt: 0.10,
+                l_slack: 0.20,
+                ft: 0.3,
+            },
+        ),
     ];
     let q = x[0];
     let mut torque = 0.0;
@@ -73,17 +96,25 @@ fn pendulum_rows(x: &[f64], xd: &[f64], u: &[f64]) -> Vec<f64> {
 
 type Rows = fn(&[f64], &[f64], &[f64]) -> Vec<f64>;
 
-/// Hand transcription: dynamics rows per scheme, equilibrium rows, objective sum h sum e^2.
-fn by_hand(
-    scheme: Scheme,
+/// A problem as the issue states it.
+struct Case {
     rows: Rows,
     nx: usize,
     nu: usize,
-    n: usize,
-    t: f64,
-    z: &[f64],
-    equilibrium: &[usize],
-) -> (Vec<f64>, f64) {
+    duration: f64,
+    /// Residual rows imposed at X_0 with zero derivatives.
+    equilibrium: &'static [usize],
+}
+
+/// Hand transcription: dynamics rows per scheme, equilibrium rows, objective sum h sum e^2.
+fn by_hand(scheme: Scheme, case: &Case, n: usize, z: &[f64]) -> (Vec<f64>, f64) {
+    let Case {
+        rows,
+        nx,
+        nu,
+        duration: t,
+        equilibrium,
+    } = *case;
     let h = t / n as f64;
     let x = |k: usize| &z[k * nx..(k + 1) * nx];
     let uoff = (n + 1) * nx;
@@ -125,14 +156,14 @@ fn by_hand(
     (c, f)
 }
 
-fn compare(nlp: &mut CollocationNlp, scheme: Scheme, rows: Rows, nx: usize, nu: usize, t: f64, eq: &[usize]) {
+fn compare(nlp: &mut CollocationNlp, scheme: Scheme, case: &Case) {
     for seed in [1, 2, 3] {
         let (z, _) = random_point(nlp, seed);
         let mut c = vec![0.0; nlp.num_constraints()];
         nlp.constraints(&z, &mut c).unwrap();
         let f = nlp.objective(&z).unwrap();
         let n = nlp.layout(0).intervals;
-        let (ch, fh) = by_hand(scheme, rows, nx, nu, n, t, &z, eq);
+        let (ch, fh) = by_hand(scheme, case, n, &z);
         assert_eq!(c.len(), ch.len(), "{scheme:?}: row count");
         for (i, (a, b)) in c.iter().zip(&ch).enumerate() {
             assert!(
@@ -141,7 +172,10 @@ fn compare(nlp: &mut CollocationNlp, scheme: Scheme, rows: Rows, nx: usize, nu: 
                 nlp.constraint_name(i)
             );
         }
-        assert!((f - fh).abs() <= 1e-14 * (1.0 + fh), "{scheme:?}: objective {f} vs {fh}");
+        assert!(
+            (f - fh).abs() <= 1e-14 * (1.0 + fh),
+            "{scheme:?}: objective {f} vs {fh}"
+        );
     }
 }
 
@@ -151,7 +185,14 @@ fn hanging_mass_rows_match_the_issue_equations() {
     for scheme in Scheme::ALL {
         let mut nlp = CollocationNlp::new(&ocp, Transcription::new(scheme, 7)).unwrap();
         // Equilibrium rows: mass (1) and contraction (3).
-        compare(&mut nlp, scheme, mass_rows, 4, 1, 0.5, &[1, 3]);
+        let case = Case {
+            rows: mass_rows,
+            nx: 4,
+            nu: 1,
+            duration: 0.5,
+            equilibrium: &[1, 3],
+        };
+        compare(&mut nlp, scheme, &case);
     }
 }
 
@@ -161,7 +202,14 @@ fn pendulum_rows_match_the_issue_equations() {
     for scheme in Scheme::ALL {
         let mut nlp = CollocationNlp::new(&ocp, Transcription::new(scheme, 7)).unwrap();
         // Equilibrium rows: contraction 1 (3) and contraction 2 (5).
-        compare(&mut nlp, scheme, pendulum_rows, 6, 2, 0.6, &[3, 5]);
+        let case = Case {
+            rows: pendulum_rows,
+            nx: 6,
+            nu: 2,
+            duration: 0.6,
+            equilibrium: &[3, 5],
+        };
+        compare(&mut nlp, scheme, &case);
     }
 }
 
@@ -172,7 +220,14 @@ fn bounds_match_the_issue() {
     let (lo, hi) = nlp.bounds();
     let lay = nlp.layout(0);
     // Node 2: q in [-0.5, 1.5], qdot in [-20, 20], a in [0.01, 1], l in [0.3, 1.7].
-    let want = [(-0.5, 1.5), (-20.0, 20.0), (0.01, 1.0), (0.3, 1.7), (0.01, 1.0), (0.3, 1.7)];
+    let want = [
+        (-0.5, 1.5),
+        (-20.0, 20.0),
+        (0.01, 1.0),
+        (0.3, 1.7),
+        (0.01, 1.0),
+        (0.3, 1.7),
+    ];
     for (i, w) in want.iter().enumerate() {
         let z = lay.state(2, i);
         assert_eq!((lo[z], hi[z]), *w, "state {i}");
@@ -198,6 +253,9 @@ fn bounds_match_the_issue() {
     let z = nlp.initial_guess(&[g]).unwrap();
     assert!((z[lay.state(2, 0)] - 0.285).abs() < 1e-15);
     assert!((z[lay.state(2, 1)] + 0.06).abs() < 1e-15);
-    assert_eq!((z[lay.state(2, 2)], z[lay.state(2, 3)], z[lay.control(3, 0)]), (0.1, 1.0, 0.1));
+    assert_eq!(
+        (z[lay.state(2, 2)], z[lay.state(2, 3)], z[lay.control(3, 0)]),
+        (0.1, 1.0, 0.1)
+    );
     assert!((z[lay.derivative(2, 0).unwrap()] + 0.06).abs() < 1e-15);
 }
