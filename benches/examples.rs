@@ -45,7 +45,8 @@ fn main() {
             }
         };
         let mut wall = Vec::new();
-        let (mut ev, mut qp, mut other, mut setup) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut ev, mut qp, mut other, mut setup) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut last = None;
         for run in 0..RUNS {
             let t0 = Instant::now();
@@ -57,9 +58,19 @@ fn main() {
                 }
             };
             wall.push(t0.elapsed().as_secs_f64());
-            ev.push(r.stages.iter().map(|s| s.stats.eval_time.as_secs_f64()).sum());
+            ev.push(
+                r.stages
+                    .iter()
+                    .map(|s| s.stats.eval_time.as_secs_f64())
+                    .sum(),
+            );
             qp.push(r.stages.iter().map(|s| s.stats.qp_time.as_secs_f64()).sum());
-            other.push(r.stages.iter().map(|s| s.stats.other_time().as_secs_f64()).sum());
+            other.push(
+                r.stages
+                    .iter()
+                    .map(|s| s.stats.other_time().as_secs_f64())
+                    .sum(),
+            );
             setup.push(r.stages.iter().map(|s| s.setup_time.as_secs_f64()).sum());
             eprintln!(
                 "{name} run {}: {} in {:.3} s",
@@ -86,7 +97,10 @@ fn main() {
             s.sizes.jacobian_nnz,
             s.sizes.hessian_nnz,
             r.stages.iter().map(|s| s.stats.iterations).sum::<usize>(),
-            r.stages.iter().map(|s| s.stats.qp_iterations).sum::<usize>(),
+            r.stages
+                .iter()
+                .map(|s| s.stats.qp_iterations)
+                .sum::<usize>(),
             status_name(&s.status),
             s.objective,
             median(wall),
@@ -112,7 +126,10 @@ fn main() {
         md,
         "| problem | mesh | variables | constraints | Jacobian nnz | Hessian nnz | SQP it | QP it | status | objective | wall [s] | setup [s] | evaluation [s] | QP [s] | other [s] |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     md.push_str(&table);
     if !notes.is_empty() {
         let _ = writeln!(md, "\nNot benchmarked:\n\n{notes}");

@@ -123,7 +123,8 @@ pub fn run_stages(
     opts: &RunOptions,
 ) -> Result<RunResult, Failure> {
     let ocp = build_ocp(p);
-    let mut start = build_guess(p, &ocp, guess);
+    let mut start = build_guess(p, &ocp, guess)
+        .map_err(|e| input_error(p, "the initial guess cannot be built", e))?;
     let mut stages: Vec<StageResult> = Vec::new();
     let mut interrupted = false;
     for (k, st) in p.stages.iter().enumerate() {

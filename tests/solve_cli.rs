@@ -302,7 +302,7 @@ fn guesses_from_files_fill_missing_variables() {
     let p = load(&root().join("problems/pendulum.toml")).unwrap();
     let ocp = build_ocp(&p);
     let table = parse_table(&std::fs::read_to_string(&csv).unwrap(), true).unwrap();
-    let g = &build_guess(&p, &ocp, Some(&table))[0];
+    let g = &build_guess(&p, &ocp, Some(&table)).unwrap()[0];
     assert_eq!(g.time, [0.0, 0.3, 0.6]);
     assert_eq!(g.state("q").unwrap(), [0.0, 0.2, 1.0]);
     assert_eq!(g.state("muscle1_a").unwrap(), [0.1; 3]);

@@ -30,7 +30,7 @@ fn trajectories_round_trip_exactly() {
         let ocp = build_ocp(&p);
         for scheme in Scheme::ALL {
             let nlp = CollocationNlp::new(&ocp, Transcription::new(scheme, 7)).unwrap();
-            let guess = build_guess(&p, &ocp, None);
+            let guess = build_guess(&p, &ocp, None).unwrap();
             let mut x = nlp.initial_guess(&guess).unwrap();
             for v in x.iter_mut() {
                 *v += rng.next();
@@ -58,7 +58,9 @@ fn opensim_labels_and_header() {
     let p = load(&root.join("problems/pendulum.toml")).unwrap();
     let ocp = build_ocp(&p);
     let nlp = CollocationNlp::new(&ocp, Transcription::new(Scheme::BackwardEuler, 4)).unwrap();
-    let x = nlp.initial_guess(&build_guess(&p, &ocp, None)).unwrap();
+    let x = nlp
+        .initial_guess(&build_guess(&p, &ocp, None).unwrap())
+        .unwrap();
     let text = write_trajectory(
         "pendulum",
         &nlp.trajectories(&x)[0],

@@ -324,17 +324,71 @@ pub fn guess_from_table(p: &Problem, pi: usize, t: &DataTable) -> Trajectory {
     }
 }
 
+/// Nodes of a guess with equilibrium fibers.
+pub const EQUILIBRIUM_GUESS_NODES: usize = 101;
+
+/// Puts every fiber length of `g` at static equilibrium (hilltop-muscle's
+/// `equilibrium_fiber_length`: Eq. 41 with zero velocities, shortest root) for the node's
+/// activation and muscle length, with backward-difference derivatives on the node grid.
+fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
+    let body = &p.model.body;
+    let coords = p.model.coordinate_names();
+    let col = |n: &str| g.state_names.iter().position(|s| s == n);
+    let qcols: Vec<Option<usize>> = coords.iter().map(|c| col(c)).collect();
+    for (m, name) in p.model.muscle_names().iter().enumerate() {
+        let (Some(a), Some(l)) = (col(&activation_state(name)), col(&fiber_state(name))) else {
+            continue;
+        };
+        for k in 0..g.states.len() {
+            let s = &g.states[k];
+            let q: Vec<f64> = qcols.iter().map(|c| c.map_or(0.0, |i| s[i])).collect();
+            let lm = body.muscle_length(m, &q);
+            let act = s[a].clamp(0.0, 1.0);
+            let eq = p.model.muscles[m]
+                .equilibrium_fiber_length(act, lm)
+                .map_err(|e| {
+                    format!(
+                        "fiber equilibrium of `{name}` at t = {} s (a = {act}, L_m = {lm} m): {e}",
+                        g.time[k]
+                    )
+                })?;
+            g.states[k][l] = eq;
+        }
+        let n = g.time.len();
+        for c in 0..g.point_time.len() {
+            let t = g.point_time[c];
+            let k = g.time.partition_point(|&s| s < t).clamp(1, n - 1);
+            g.state_derivatives[c][l] =
+                (g.states[k][l] - g.states[k - 1][l]) / (g.time[k] - g.time[k - 1]);
+        }
+    }
+    Ok(())
+}
+
 /// One guess trajectory per phase: from `file` (overriding the problem's guess) or the
-/// problem's `[guess]`.
-pub fn build_guess(p: &Problem, ocp: &Ocp, file: Option<&DataTable>) -> Vec<Trajectory> {
+/// problem's `[guess]`. Errors only when fiber equilibrium cannot be found.
+pub fn build_guess(
+    p: &Problem,
+    ocp: &Ocp,
+    file: Option<&DataTable>,
+) -> Result<Vec<Trajectory>, String> {
     let file = file.or(p.guess.file.as_ref().map(|f| &f.table));
     (0..p.phases.len())
         .map(|pi| match file {
-            Some(t) if t.time.len() >= 2 => guess_from_table(p, pi, t),
+            Some(t) if t.time.len() >= 2 => Ok(guess_from_table(p, pi, t)),
             _ => {
                 let (x0, x1, u) = formula_guess(p, pi);
-                Trajectory::linear_guess(&ocp.phases[pi], 2, &x0, &x1, &u)
-                    .expect("sizes match the model")
+                let nodes = if p.guess.fiber_equilibrium {
+                    EQUILIBRIUM_GUESS_NODES
+                } else {
+                    2
+                };
+                let mut g = Trajectory::linear_guess(&ocp.phases[pi], nodes, &x0, &x1, &u)
+                    .map_err(|e| e.to_string())?;
+                if p.guess.fiber_equilibrium {
+                    equilibrate_fibers(p, &mut g)?;
+                }
+                Ok(g)
             }
         })
         .collect()

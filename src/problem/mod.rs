@@ -187,6 +187,8 @@ pub struct GuessSpec {
     pub end: Vec<Option<f64>>,
     /// Coordinate speeds take the coordinate's average rate.
     pub average_speeds: bool,
+    /// Fiber lengths at static equilibrium.
+    pub fiber_equilibrium: bool,
     /// The file of a `file` guess.
     pub file: Option<GuessFile>,
 }
@@ -235,14 +237,14 @@ pub fn fuzz_one(data: &[u8], dir: &Path) -> bool {
     match from_text(text, "fuzz.toml", dir) {
         Ok(p) => {
             let ocp = build_ocp(&p);
-            let _ = build_guess(&p, &ocp, None);
+            let guess = build_guess(&p, &ocp, None);
             for st in &p.stages {
                 if st.transcription.intervals <= 200
                     && let Ok(nlp) =
                         hilltop_collocation::CollocationNlp::new(&ocp, st.transcription)
+                    && let Ok(g) = &guess
                 {
-                    let guess = build_guess(&p, &ocp, None);
-                    let _ = nlp.initial_guess(&guess);
+                    let _ = nlp.initial_guess(g);
                 }
             }
             true

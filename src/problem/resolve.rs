@@ -17,8 +17,8 @@ use super::model::{
 };
 use super::names::{expand, is_pattern, list as name_list, matches, substitute};
 use super::schema::{
-    ConstraintKind, DurationSpec, GoalKind, GoalSection, GuessKind, MuscleDefaults, Normalize,
-    ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
+    ConstraintKind, DurationSpec, FiberGuess, GoalKind, GoalSection, GuessKind, MuscleDefaults,
+    Normalize, ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
 };
 use super::terms::{MAX_TORQUE_COORDINATES, Reference};
 use super::{
@@ -694,6 +694,15 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         (GuessKind::File, Some(f)) => {
             let (full, text) = cx.read(&gp.join("file"), f, "guess file")?;
             let table = parse_data(&cx, &gp.join("file"), &full, &text)?;
+            if table.time.len() < 2 {
+                return Err(cx.err(
+                    &gp.join("file"),
+                    format!(
+                        "guess file `{f}` has {} row; expected at least 2",
+                        table.time.len()
+                    ),
+                ));
+            }
             Some((full, table))
         }
         (_, Some(_)) => {
@@ -711,6 +720,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         start: guess_start,
         end: guess_end,
         average_speeds: g.speeds == SpeedGuess::Average && g.kind == GuessKind::Linear,
+        fiber_equilibrium: g.fibers == FiberGuess::Equilibrium,
         file: guess_file.map(|(p, t)| {
             let exact = read_trajectory(&t, &labels);
             super::GuessFile {

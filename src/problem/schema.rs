@@ -491,6 +491,18 @@ pub enum SpeedGuess {
     Values,
 }
 
+/// How fiber lengths are guessed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FiberGuess {
+    /// Like any other state (default).
+    #[default]
+    Values,
+    /// Static fiber equilibrium (Eq. 41 with zero velocities, hilltop-muscle's
+    /// `equilibrium_fiber_length`) at the guessed activation and muscle length of every node.
+    Equilibrium,
+}
+
 /// `[guess]`.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -506,6 +518,8 @@ pub struct GuessSection {
     pub end: BTreeMap<String, f64>,
     /// `average` (default) or `values`.
     pub speeds: SpeedGuess,
+    /// `values` (default) or `equilibrium` (the guess is then sampled at 101 nodes).
+    pub fibers: FiberGuess,
     /// type = "file": the file, relative to the problem file.
     pub file: Option<String>,
 }
