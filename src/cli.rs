@@ -25,8 +25,32 @@ pub enum Command {
     Check(CheckArgs),
     /// Solve a problem file; writes solution.sto, solution.csv, summary.json and SVG plots.
     Solve(SolveArgs),
+    /// Simulate a problem's model forward under given excitations (a controls table or a
+    /// solution); writes states and muscle outputs (.sto, CSV), SVG plots and summary.json.
+    Simulate(SimulateArgs),
     /// Write the chapter's muscle curves (Figs. 2-5) as CSV tables and SVG plots.
     Curves(CurvesArgs),
+    /// Fit muscle parameters to measured joint torques (a fit file); writes parameters with
+    /// intervals, warnings, goodness of fit, plots and muscle-parameter files.
+    Fit(FitArgs),
+}
+
+/// Arguments of `hilltop fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The fit file (TOML; see docs/fit-format.md).
+    #[arg(value_name = "FILE", required_unless_present = "synthesize")]
+    pub file: Option<PathBuf>,
+    /// Output directory (created if missing; default `out/<fit name>`).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Only print where the outputs went.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Write the synthetic demo trials (forward simulation with known parameters, 1% noise)
+    /// into DIR instead of fitting.
+    #[arg(long, value_name = "DIR", conflicts_with = "file")]
+    pub synthesize: Option<PathBuf>,
 }
 
 /// Arguments of `hilltop check`.
@@ -55,6 +79,46 @@ pub struct SolveArgs {
     pub quiet: bool,
 }
 
+/// Arguments of `hilltop simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The problem file (TOML): its model, muscles and start values are used.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Controls table (.csv with a `time` column first, or .sto/.mot): one column per muscle
+    /// excitation (`<muscle>_e` or `/forceset/<muscle>`) and actuator.
+    #[arg(long, value_name = "CSV", required_unless_present = "from_solution")]
+    pub controls: Option<PathBuf>,
+    /// Take controls and initial state from a `hilltop solve` output directory (solution.sto).
+    #[arg(long, value_name = "DIR", conflicts_with = "controls")]
+    pub from_solution: Option<PathBuf>,
+    /// Output directory (created if missing; default `out/<problem name>_simulation`).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Integrator.
+    #[arg(long, value_enum, default_value = "radau5")]
+    pub integrator: crate::simulate::Method,
+    /// Relative tolerance (default 1e-6).
+    #[arg(long, value_name = "TOL")]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance (default 1e-8).
+    #[arg(long, value_name = "TOL")]
+    pub atol: Option<f64>,
+    /// End time [s] (default: the last control sample, or the solution's end).
+    #[arg(long, value_name = "SECONDS")]
+    pub t_end: Option<f64>,
+    /// Output interval [s] (default: 500 intervals; the solution's nodes with --from-solution).
+    #[arg(long, value_name = "SECONDS")]
+    pub dt: Option<f64>,
+    /// Interpolation of the controls (default: linear for a table; for a solution the
+    /// scheme's: zero-order hold for backward Euler and midpoint, linear for trapezoidal).
+    #[arg(long, value_enum)]
+    pub interpolation: Option<crate::simulate::InterpolationArg>,
+    /// Print only errors.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
 /// Arguments of `hilltop curves`.
 #[derive(Debug, Args)]
 pub struct CurvesArgs {
@@ -78,7 +142,14 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check(args) => check(args),
         Command::Solve(args) => solve(args),
+        Command::Simulate(args) => crate::simulate::run_command(&args),
         Command::Curves(args) => curves(args),
+        Command::Fit(a) => crate::fit::run_command(
+            a.file.as_deref(),
+            a.out.as_deref(),
+            a.quiet,
+            a.synthesize.as_deref(),
+        ),
     }
 }
 
