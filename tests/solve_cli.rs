@@ -71,11 +71,28 @@ fn check_runs_on_every_example() {
     }
 }
 
+/// Loads `file` with `[model] dynamics = "builtin"` (hilltop-collocation's hand-written model).
+fn load_builtin(file: &str) -> hilltop::problem::Problem {
+    let dir = tempfile::tempdir().unwrap();
+    let name = Path::new(file)
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    let path = variant(
+        dir.path(),
+        &name,
+        &[("[model]\n", "[model]\ndynamics = \"builtin\"\n")],
+        "",
+    );
+    load(&path).unwrap()
+}
+
 #[test]
 fn problem_files_are_exactly_the_builtin_problems() {
-    // Same transcription, same guess, same settings: the SQP iterates must coincide, so the
-    // objective after a few iterations is bitwise equal to hilltop-collocation's built-in
-    // problem solved directly.
+    // With `dynamics = "builtin"` the problem file is hilltop-collocation's built-in problem:
+    // same transcription, guess and settings give the same SQP iterates, so the objective after
+    // a few iterations is bitwise equal to the built-in problem solved directly.
     let settings = hilltop_sqp::SqpSettings {
         max_iter: 4,
         ..Default::default()
@@ -84,17 +101,17 @@ fn problem_files_are_exactly_the_builtin_problems() {
         ("problems/hanging_mass.toml", {
             let hm = HangingMass::default();
             let ocp = hm.problem().unwrap();
-            let g = hm.guess(&ocp).unwrap();
+            let g = hm.guess_equilibrium(&ocp, 101).unwrap();
             (ocp, g)
         }),
         ("problems/pendulum.toml", {
             let pe = Pendulum::default();
             let ocp = pe.problem().unwrap();
-            let g = pe.guess(&ocp).unwrap();
+            let g = pe.guess_equilibrium(&ocp, 101).unwrap();
             (ocp, g)
         }),
     ] {
-        let mut p = load(&root().join(file)).unwrap();
+        let mut p = load_builtin(file);
         for scheme in Scheme::ALL {
             let tr = Transcription::new(scheme, 12);
             p.stages[0].transcription = tr;
@@ -122,6 +139,47 @@ fn problem_files_are_exactly_the_builtin_problems() {
             assert_eq!(o.breakdown.len(), 1);
             assert_eq!(o.breakdown[0].0, "effort");
             assert!((o.breakdown[0].1 - o.objective).abs() <= 1e-15 * o.objective.abs());
+        }
+    }
+}
+
+#[test]
+fn hilltop_body_and_builtin_dynamics_give_the_same_optimum() {
+    // Issue 5: the hanging mass and the pendulum solved both ways, through hilltop-model's
+    // pieces (hilltop-body RNEA and paths, the default) and through hilltop-collocation's
+    // hand-written equations of motion. Two independent implementations of the same
+    // equations: the converged optima agree to the solver tolerance.
+    for file in ["problems/hanging_mass.toml", "problems/pendulum.toml"] {
+        let mut a = load(&root().join(file)).unwrap();
+        let mut b = load_builtin(file);
+        assert!(a.backend.starts_with("hilltop-model"), "{}", a.backend);
+        assert!(b.backend.contains("built-in"), "{}", b.backend);
+        for scheme in Scheme::ALL {
+            let tr = Transcription::new(scheme, 20);
+            a.stages[0].transcription = tr;
+            b.stages[0].transcription = tr;
+            let ra = run_stages(&a, None, &RunOptions::default()).unwrap();
+            let rb = run_stages(&b, None, &RunOptions::default()).unwrap();
+            let (sa, sb) = (ra.last(), rb.last());
+            assert_eq!(sa.status, sb.status, "{file} {scheme:?}");
+            let rel = (sa.objective - sb.objective).abs() / sb.objective.abs();
+            assert!(
+                rel < 1e-7,
+                "{file} {scheme:?}: {} vs {} (rel {rel:.1e})",
+                sa.objective,
+                sb.objective
+            );
+            // same states by name (the two models order them differently)
+            let (ta, tb) = (&sa.trajectories[0], &sb.trajectories[0]);
+            for name in &tb.state_names {
+                let (xa, xb) = (ta.state(name).unwrap(), tb.state(name).unwrap());
+                let err = xa
+                    .iter()
+                    .zip(&xb)
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-4, "{file} {scheme:?} {name}: max diff {err:.1e}");
+            }
         }
     }
 }

@@ -3,17 +3,19 @@
 //! model file, `[model.defaults]`, library entries and per-muscle overrides), and the implicit
 //! dynamics handed to hilltop-collocation.
 //!
-//! [`build_dynamics`] is the single place that turns a [`ResolvedModel`] into collocation terms.
-//! Until the musculoskeletal adapter (hilltop-model terms for hilltop-collocation) is available it
-//! maps models shaped like hilltop-collocation's two built-in test models (issue 4's hanging mass
-//! and pendulum) onto those models, renamed to hilltop-model's variable names, and rejects
-//! anything else with a message saying so.
+//! [`build_dynamics`] is the single place that turns a [`ResolvedModel`] into collocation terms
+//! (hilltop-model's residual pieces through hilltop-collocation's musculoskeletal adapter).
+//! [`builtin_dynamics`] maps models shaped like hilltop-collocation's two hand-written test
+//! models (issue 4's hanging mass and pendulum) onto those, renamed to hilltop-model's variable
+//! names, so the same problem can be solved both ways and compared.
 
 use std::sync::Arc;
 
 use hilltop_body::{JointType, ModelDescription, PathDesc};
 use hilltop_collocation::Model as Dynamics;
 use hilltop_collocation::models::{HangingMass, Pendulum, PendulumMuscle, default_muscle};
+use hilltop_collocation::musculoskeletal::musculoskeletal_model;
+use hilltop_model::MusculoskeletalModel;
 use hilltop_muscle::{Muscle, MuscleModel, MuscleParams};
 
 use super::schema::MuscleDefaults;
@@ -118,16 +120,28 @@ pub struct BuiltDynamics {
     pub backend: String,
 }
 
-/// Turns the resolved model into collocation terms. This is the one call to replace when the
-/// musculoskeletal adapter lands.
+/// Turns the resolved model into collocation terms: hilltop-model's implicit residual pieces
+/// through hilltop-collocation's musculoskeletal adapter (one term per piece).
 pub fn build_dynamics(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
+    let msk = MusculoskeletalModel::with_muscles((*m.body).clone(), m.muscles.clone())
+        .map_err(|e| e.to_string())?;
+    let dynamics =
+        musculoskeletal_model(m.body.name(), Arc::new(msk)).map_err(|e| e.to_string())?;
+    Ok(BuiltDynamics {
+        dynamics: Arc::new(dynamics),
+        backend: "hilltop-model pieces (hilltop-body skeleton, hilltop-muscle muscles)".into(),
+    })
+}
+
+/// The same dynamics through hilltop-collocation's hand-written test models (issue 4's hanging
+/// mass and pendulum), for models shaped like them: the independent second way of solving
+/// those problems (issue 5). Other models are refused with the reason.
+pub fn builtin_dynamics(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
     builtin_bridge(m)
 }
 
-const ADAPTER_MISSING: &str = "this model needs the musculoskeletal collocation adapter \
-     (hilltop-model terms for hilltop-collocation), which is not available yet; until then \
-     `solve` and `check` support models shaped like hilltop-collocation's built-in hanging \
-     mass and pendulum";
+const ADAPTER_MISSING: &str = "this model is not one of hilltop-collocation's built-in test \
+     models (hanging mass, pendulum)";
 
 fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
     let d = &m.description;

@@ -13,12 +13,13 @@ use hilltop_sqp::{SqpError, SqpSettings};
 
 use super::diag::{Diagnostic, KeyPath, Seg, Source, improve_serde_message, key_path, suggest};
 use super::model::{
-    ResolvedModel, activation_row, base_params, build_dynamics, contraction_row, dynamics_row,
+    ResolvedModel, activation_row, base_params, build_dynamics, builtin_dynamics, contraction_row,
+    dynamics_row,
 };
 use super::names::{expand, is_pattern, list as name_list, matches, substitute};
 use super::schema::{
-    ConstraintKind, DurationSpec, FiberGuess, GoalKind, GoalSection, GuessKind, MuscleDefaults,
-    Normalize, ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
+    ConstraintKind, DurationSpec, DynamicsBackend, FiberGuess, GoalKind, GoalSection, GuessKind,
+    MuscleDefaults, Normalize, ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
 };
 use super::terms::{MAX_TORQUE_COORDINATES, Reference};
 use super::{
@@ -132,7 +133,11 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
 
     // ---- model
     let model = resolve_model(&mut cx, &file)?;
-    let built = build_dynamics(&model).map_err(|m| cx.err(&key_path!["model"], m))?;
+    let built = match file.model.dynamics {
+        DynamicsBackend::Pieces => build_dynamics(&model),
+        DynamicsBackend::Builtin => builtin_dynamics(&model),
+    }
+    .map_err(|m| cx.err(&key_path!["model", "dynamics"], m))?;
     let dynamics = built.dynamics.clone();
     let state_names: Vec<String> = dynamics.states.iter().map(|v| v.name.clone()).collect();
     let control_names: Vec<String> = dynamics.controls.iter().map(|v| v.name.clone()).collect();

@@ -70,6 +70,22 @@ pub struct ModelSection {
     /// `hilltop_muscle::MuscleParams` field. Checked key by key in resolution.
     #[serde(default)]
     pub muscles: BTreeMap<String, toml::Table>,
+    /// How the implicit dynamics are built: `pieces` (default) or `builtin`.
+    #[serde(default)]
+    pub dynamics: DynamicsBackend,
+}
+
+/// `[model] dynamics`: which code evaluates the implicit dynamics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DynamicsBackend {
+    /// hilltop-model's residual pieces (hilltop-body RNEA, paths, contacts; hilltop-muscle
+    /// Eqs. 40-41), any model.
+    #[default]
+    Pieces,
+    /// hilltop-collocation's hand-written hanging mass or pendulum (issue 4), for models shaped
+    /// like them: an independent implementation to cross-check the first.
+    Builtin,
 }
 
 /// `[model.defaults]`: muscle numbers for fields a model file leaves out.

@@ -36,6 +36,12 @@ pub fn softplus<T: Scalar>(x: T, width: f64) -> T {
 #[inline]
 pub fn normal_force<T: Scalar>(law: &ContactParams, delta: T, rate: T) -> T {
     let s = softplus(delta, law.smoothing);
+    // Far from the ground `s` and all its derivatives underflow to 0 (they scale as
+    // exp(delta / eps)); `s^n` there is 0 with zero derivatives, while num-dual's power rule
+    // would form 0 * inf = NaN from `s^(n-2)`.
+    if s.re() < 1e-200 {
+        return T::zero();
+    }
     let elastic = if law.exponent == 1.0 {
         s * law.stiffness
     } else {

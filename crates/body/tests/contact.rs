@@ -271,3 +271,24 @@ fn contact_generalized_force_is_jacobian_transpose() {
         );
     }
 }
+
+#[test]
+fn derivatives_stay_finite_far_from_the_ground() {
+    // Regression: 3 m above the ground (delta / eps = -3000) the smoothed penetration underflows
+    // to 0 and the power law's second derivative formed 0 * inf = NaN. Force and derivatives must
+    // be exactly 0 there, and tiny but finite where the penetration is merely small.
+    let law = law();
+    for delta in [-3.0, -0.8, -0.05] {
+        let [f, df, d2f] = derivs(&law, delta, 0.3, false);
+        assert!(
+            f.is_finite() && df.is_finite() && d2f.is_finite(),
+            "{delta}"
+        );
+        assert!(
+            f.abs() <= 1e-20 && df.abs() <= 1e-15 && d2f.abs() <= 1e-10,
+            "{delta}: {f} {df} {d2f}"
+        );
+    }
+    let [f, df, d2f] = derivs(&law, -0.01, 0.0, false);
+    assert!(f > 0.0 && df > 0.0 && d2f.is_finite());
+}

@@ -14,6 +14,8 @@
 //! - [`CollocationNlp`]: the transcribed sparse NLP ([`hilltop_sqp::Nlp`]), patterns built once.
 //! - [`check_derivatives`]: finite-difference check of every derivative entry, worst by name.
 //! - [`Trajectory`]: solution read-back and initial guesses from any previous trajectory.
+//! - [`musculoskeletal`]: any hilltop-model musculoskeletal model (skeleton, paths, contacts,
+//!   muscles) as dynamics, one term per residual piece.
 //! - [`models`]: the two test problems of issue 4 (hanging mass, pendulum with two muscles).
 //!
 //! # Transcription and variable layout
@@ -49,6 +51,7 @@ mod builtin;
 pub mod check;
 mod error;
 pub mod models;
+pub mod musculoskeletal;
 mod nlp;
 mod problem;
 mod solve;

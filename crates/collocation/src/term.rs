@@ -20,9 +20,10 @@ use num_dual::{Derivative, Dual2SVec64, DualNum, DualSVec64};
 /// The scalar every term is generic over: `f64` or a static-size num-dual number over `f64`.
 ///
 /// Blanket-implemented; write the bound as `T: Scalar` (equivalently
-/// `T: DualNum<Primitive = f64> + Copy`).
-pub trait Scalar: DualNum<Primitive = f64> + Copy {}
-impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+/// `T: DualNum<Primitive = f64> + Copy + 'static`; `'static` lets terms keep per-type scratch,
+/// as hilltop-model's cached piece evaluation does).
+pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
+impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
 /// A small vector function `out = f(input; data)`, generic over the scalar.
 ///
