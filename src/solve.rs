@@ -416,6 +416,8 @@ struct Summary<'a> {
     settings: &'a SqpSettings,
     stages: Vec<StageOut>,
     most_violated: Vec<ViolOut>,
+    /// Re-simulation check of the optimal controls (`crate::simulate`).
+    resimulation: crate::simulate::ResimulationReport,
     outputs: Vec<String>,
 }
 
@@ -594,6 +596,7 @@ pub fn write_outputs(
                 violation: v.violation,
             })
             .collect(),
+        resimulation: crate::simulate::resimulation_summary(p, r),
         outputs: names.clone(),
     };
     let json = serde_json::to_string_pretty(&summary).context("cannot serialize summary.json")?;
