@@ -148,7 +148,11 @@ pub struct FitResult {
 /// Solver settings of a fit: Gauss-Newton (least squares), the file's tolerance and limit.
 pub fn sqp_settings(p: &FitProblem) -> SqpSettings {
     SqpSettings {
-        hessian: HessianStrategy::GaussNewton,
+        hessian: if std::env::var_os("HILLTOP_FIT_EXACT").is_some() {
+            HessianStrategy::Auto
+        } else {
+            HessianStrategy::GaussNewton
+        },
         tol: p.settings.tol,
         max_iter: p.settings.max_iter,
         ..SqpSettings::default()
@@ -165,12 +169,17 @@ fn point_times(scheme: Scheme, times: &[f64]) -> Vec<f64> {
     }
 }
 
+/// Factor on the fiber states of a start point that satisfies every collocation row already
+/// (see [`solve_run`]).
+pub const GUESS_FIBER_OFFSET: f64 = 1.02;
+
 /// Initial guess of one trial: activation by the exact Eq. 11 solution under the prescribed
 /// excitation, fibers in static equilibrium (Eq. 41 with zero rates) at every node.
 pub fn guess(model: &FitModel, values: &[f64], trial: &TrialMesh, scheme: Scheme) -> Trajectory {
     let times = trial.times();
     let nm = model.muscles.len();
     let mut states = vec![vec![0.0; 2 * nm]; times.len()];
+    let values = &model.theta(values)[..];
     for m in 0..nm {
         let (mu, s, l0) = model.muscle(m, values);
         let mut a = trial.excitation.at(0.0).unwrap_or(0.5);
@@ -237,8 +246,28 @@ fn solve_run(
         .map(|t| guess(&model, &start, t, p.transcription.scheme))
         .collect();
     let nlp = CollocationNlp::new(&ocp, p.transcription).map_err(|e| e.to_string())?;
-    let x0 = nlp.initial_guess(&guesses).map_err(|e| e.to_string())?;
-    let sol = hilltop_collocation::solve_nlp(nlp, &x0, None, sqp_settings(p), None::<fn(&_) -> _>)
+    let mut nlp = nlp;
+    let mut x0 = nlp.initial_guess(&guesses).map_err(|e| e.to_string())?;
+    // From a start that already satisfies every row (static trials: the equilibrium guess is
+    // exact) hilltop-sqp's l1-merit line search stalls along the curved constraint manifold
+    // (steps of 1e-5 for hundreds of iterations on the plantar-flexor fit). Fibers 2% off
+    // equilibrium let the first full step through; the fit then converges in a few steps.
+    let mut c = vec![0.0; hilltop_sqp::Nlp::num_constraints(&nlp)];
+    hilltop_sqp::Nlp::constraints(&mut nlp, &x0, &mut c).map_err(|e| e.0)?;
+    if c.iter().all(|v| v.abs() < 1e-8) {
+        for i in 0..trials.len() {
+            let lay = nlp.layout(i).clone();
+            for k in 0..lay.num_nodes() {
+                for m in 0..model.muscles.len() {
+                    x0[lay.state(k, 2 * m + 1)] *= GUESS_FIBER_OFFSET;
+                }
+            }
+        }
+    }
+    // HILLTOP_FIT_TRACE=1 prints the SQP iterations (diagnosing a fit that does not converge)
+    let printer =
+        std::env::var_os("HILLTOP_FIT_TRACE").map(|_| hilltop_sqp::IterationPrinter::stderr());
+    let sol = hilltop_collocation::solve_nlp(nlp, &x0, None, sqp_settings(p), printer)
         .map_err(|e| e.to_string())?;
     let nlp = CollocationNlp::new(&ocp, p.transcription).map_err(|e| e.to_string())?;
     Ok(Run { sol, nlp })
@@ -253,6 +282,7 @@ fn trial_results(
     role: Role,
 ) -> Vec<TrialResult> {
     let nm = model.muscles.len();
+    let theta = model.theta(values);
     trials
         .iter()
         .zip(&sol.trajectories)
@@ -263,7 +293,7 @@ fn trial_results(
                 .zip(&t.angle)
                 .map(|(x, &q)| {
                     let l: Vec<f64> = (0..nm).map(|m| x[2 * m + 1]).collect();
-                    model.torque(q, &l, values)
+                    model.torque(q, &l, &theta)
                 })
                 .collect();
             goodness(t, model_tau, role)
@@ -351,8 +381,9 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
             .params
             .iter()
             .zip(&run.sol.parameters)
-            .map(|(d, (_, v))| ParamDef {
-                start: *v,
+            .zip(&p.model.scales)
+            .map(|((d, (_, v)), s)| ParamDef {
+                start: *v * s,
                 ..d.clone()
             })
             .collect();
@@ -360,7 +391,13 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
         r2.sol.stats.iterations += run.sol.stats.iterations;
         run = r2;
     }
-    let values: Vec<f64> = run.sol.parameters.iter().map(|x| x.1).collect();
+    let values: Vec<f64> = run
+        .sol
+        .parameters
+        .iter()
+        .zip(&p.model.scales)
+        .map(|(x, s)| x.1 * s)
+        .collect();
     let success = run.sol.status.is_success();
     let data_objective = data_part(&mut run)?;
     let np = p.params.len();
@@ -422,9 +459,10 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
                     .map(|&j| {
                         let d = &p.params[j];
                         let r = 1e-3 * (d.bounds.upper - d.bounds.lower);
-                        values[j].abs().max(r)
+                        values[j].abs().max(r) / p.model.scales[j]
                     })
                     .collect();
+                let unit: Vec<f64> = free_idx.iter().map(|&j| p.model.scales[j]).collect();
                 let srel: Vec<Vec<f64>> = (0..nfree)
                     .map(|a| (0..nfree).map(|b| s[a][b] * scale[a] * scale[b]).collect())
                     .collect();
@@ -470,8 +508,9 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
                     }
                     Some(inv) => {
                         z = stats::t_quantile(p.settings.confidence, dof as f64);
-                        let cov =
-                            |a: usize, b: usize| 2.0 * sigma2 * inv[a][b] * scale[a] * scale[b];
+                        let cov = |a: usize, b: usize| {
+                            2.0 * sigma2 * inv[a][b] * scale[a] * scale[b] * unit[a] * unit[b]
+                        };
                         for (a, &ja) in free_idx.iter().enumerate() {
                             se[ja] = Some(cov(a, a).sqrt());
                             for (b, &jb) in free_idx.iter().enumerate() {
@@ -539,7 +578,13 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
         let r = solve_run(p, &defs, &p.trials, prior_weight)?;
         starts.push(StartResult {
             start: defs.iter().map(|d| d.start).collect(),
-            values: r.sol.parameters.iter().map(|x| x.1).collect(),
+            values: r
+                .sol
+                .parameters
+                .iter()
+                .zip(&p.model.scales)
+                .map(|(x, s)| x.1 * s)
+                .collect(),
             objective: r.sol.objective,
             success: r.sol.status.is_success(),
         });

@@ -67,6 +67,19 @@ pub fn pooled_rms(ts: &[TrialResult]) -> f64 {
     (s / n.max(1) as f64).sqrt()
 }
 
+/// R^2 over all nodes of several trials (for isometric plateaus the per-trial R^2 is not
+/// informative: the torque-angle relation is in the differences between trials).
+pub fn pooled_r2(ts: &[TrialResult]) -> f64 {
+    let all: Vec<(f64, f64)> = ts
+        .iter()
+        .flat_map(|t| t.measured.iter().copied().zip(t.model.iter().copied()))
+        .collect();
+    let mean = all.iter().map(|x| x.0).sum::<f64>() / all.len().max(1) as f64;
+    let ss_res: f64 = all.iter().map(|(a, b)| (a - b) * (a - b)).sum();
+    let ss_tot: f64 = all.iter().map(|(a, _)| (a - mean) * (a - mean)).sum();
+    1.0 - ss_res / ss_tot.max(1e-300)
+}
+
 /// The summary as JSON.
 pub fn summary_json(p: &FitProblem, r: &FitResult) -> serde_json::Value {
     json!({
@@ -109,6 +122,8 @@ pub fn summary_json(p: &FitProblem, r: &FitResult) -> serde_json::Value {
         "trials": r.trials.iter().map(trial_json).collect::<Vec<_>>(),
         "predictions": r.predictions.iter().map(trial_json).collect::<Vec<_>>(),
         "fit_rms_Nm": pooled_rms(&r.trials),
+        "fit_r2_pooled": pooled_r2(&r.trials),
+        "prediction_r2_pooled": (!r.predictions.is_empty()).then(|| pooled_r2(&r.predictions)),
         "prediction_rms_Nm": (!r.predictions.is_empty()).then(|| pooled_rms(&r.predictions)),
         "multistart": {
             "runs": r.starts.iter().map(|s| json!({

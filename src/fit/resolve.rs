@@ -344,6 +344,16 @@ pub fn from_text(text: &str, file: &str, stem: &str, dir: &Path) -> Result<FitPr
         names: names.clone(),
         muscles,
         arms,
+        scales: params
+            .iter()
+            .map(|d| {
+                if d.start != 0.0 {
+                    d.start.abs()
+                } else {
+                    d.bounds.upper - d.bounds.lower
+                }
+            })
+            .collect(),
         bindings,
         torque_sign: ff.joint.torque_sign,
     });
@@ -473,20 +483,28 @@ fn trial_mesh(
                     ),
                 ));
             }
-            // peak of a 50 ms moving average, so a single noisy sample does not decide it
-            let smooth = data::resample(&s.time, &s.torque, first, last, {
-                (((last - first) / 0.05).round() as usize).max(2) + 1
-            });
-            let h = (last - first) / (smooth.len() - 1) as f64;
-            let k = smooth
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-                .map_or(0, |x| x.0);
-            let c = first + k as f64 * h;
-            let a = (c - 0.5 * w).max(first);
-            let b = (a + w).min(last);
-            (b - w, b)
+            // the window of this length with the largest mean torque (the MVC plateau)
+            let mut cum = vec![0.0; s.time.len() + 1];
+            for (k, v) in s.torque.iter().enumerate() {
+                let dt = if k + 1 < s.time.len() {
+                    s.time[k + 1] - s.time[k]
+                } else {
+                    0.0
+                };
+                cum[k + 1] = cum[k] + v * dt;
+            }
+            let mut best = (f64::NEG_INFINITY, first);
+            for (a, &ta) in s.time.iter().enumerate() {
+                if ta + w > last {
+                    break;
+                }
+                let b = s.time.partition_point(|&t| t <= ta + w) - 1;
+                let mean = (cum[b] - cum[a]).abs() / (s.time[b] - ta).max(1e-12);
+                if mean > best.0 {
+                    best = (mean, ta);
+                }
+            }
+            (best.1, best.1 + w)
         }
         (None, None) => (first, last),
     };

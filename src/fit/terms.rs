@@ -174,19 +174,28 @@ pub struct FitModel {
     pub arms: Vec<MomentArm>,
     /// The fitted parameters, in `Ocp::parameters` order.
     pub bindings: Vec<Binding>,
+    /// Scale of each fitted parameter: the decision variables are `theta = p / scale` (O(1),
+    /// which keeps the QPs well conditioned whatever the units).
+    pub scales: Vec<f64>,
     /// Measured torque = `torque_sign` x model torque.
     pub torque_sign: f64,
 }
 
 impl FitModel {
-    /// Muscle `m` with the fitted values `p` (one per binding) written in, plus its moment-arm
-    /// scale and `L_m(0)`.
+    /// Normalized values `theta = p / scale`.
+    pub fn theta(&self, p: &[f64]) -> Vec<f64> {
+        p.iter().zip(&self.scales).map(|(v, s)| v / s).collect()
+    }
+
+    /// Muscle `m` with the fitted values written in (given normalized, `theta`, one per
+    /// binding), plus its moment-arm scale and `L_m(0)`.
     pub fn muscle<T: Scalar>(&self, m: usize, p: &[T]) -> (Muscle<T>, T, T) {
         let base = &self.muscles[m];
         let mut params: MuscleParams<T> = base.params.cast();
         let mut scale = T::from(self.arms[m].scale);
         let mut l0 = T::from(self.arms[m].length_at_zero);
-        for (b, &v) in self.bindings.iter().zip(p) {
+        for ((b, &v), &sc) in self.bindings.iter().zip(p).zip(&self.scales) {
+            let v = v * sc;
             if b.muscle.is_none_or(|k| k == m) {
                 match b.field {
                     Field::MomentArmScale => scale = v,
@@ -205,8 +214,9 @@ impl FitModel {
         )
     }
 
-    /// Writes fitted values into the muscles and arms.
+    /// Writes fitted values (physical units) into the muscles and arms.
     pub fn with_values(&self, p: &[f64]) -> FitModel {
+        let p = &self.theta(p)[..];
         let mut out = self.clone();
         for m in 0..self.muscles.len() {
             let (mu, s, l0) = self.muscle(m, p);
@@ -230,7 +240,7 @@ impl FitModel {
 
     /// Measured-convention joint torque [N m] at angle `q` with fiber states `l` (one per
     /// muscle): `torque_sign * sum_m scale r_m(q) F_m` (F_m = SEC force plus a whole-muscle
-    /// PEC, Eqs. 6-9, 32).
+    /// PEC, Eqs. 6-9, 32); `p` normalized.
     pub fn torque<T: Scalar>(&self, q: f64, l: &[T], p: &[T]) -> T {
         let mut tau = T::zero();
         for (m, &lm_state) in l.iter().enumerate() {
@@ -540,6 +550,17 @@ pub fn ocp(
     prior_weight: f64,
     scheme: Scheme,
 ) -> Ocp {
+    // the decision variables are theta = p / scale
+    let params: &[ParamDef] = &params
+        .iter()
+        .zip(&model.scales)
+        .map(|(d, &s)| ParamDef {
+            name: d.name.clone(),
+            bounds: Bounds::new(d.bounds.lower / s, d.bounds.upper / s),
+            start: d.start / s,
+            prior: d.prior.map(|(m, sd)| (m / s, sd / s)),
+        })
+        .collect::<Vec<_>>();
     Ocp {
         name: name.to_string(),
         parameters: params
