@@ -93,7 +93,4 @@ fn chained_rosenbrock_blocks_1e4() {
     rosenbrock_case(10_000, HessianStrategy::Auto);
 }
 
-#[test]
-fn chained_rosenbrock_blocks_1e5() {
-    rosenbrock_case(100_000, HessianStrategy::Auto);
-}
+// 1e5 variables: benches/sqp_scaling.rs (about 100 s in the test profile, too long for CI).

@@ -1,0 +1,121 @@
+//! Regression tests of the example problems: each solved from its file must reproduce the
+//! committed reference solution in tests/reference/ (objective and per-state RMS difference;
+//! provenance in tests/reference/SOURCE.md), and a warm start from a previous solution (`--guess`)
+//! must converge in fewer SQP iterations than the cold start.
+
+use std::path::{Path, PathBuf};
+
+use hilltop::problem::load;
+use hilltop::solve::{RunOptions, run_stages};
+use hilltop::sto::{parse_table, read_trajectory, write_trajectory};
+use hilltop_sqp::SqpStatus;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+/// The reference objective recorded in `tests/reference/<name>.json` (a copy of the reference
+/// run's summary.json).
+fn reference_objective(name: &str) -> f64 {
+    let text =
+        std::fs::read_to_string(root().join(format!("tests/reference/{name}.json"))).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["objective"]
+        .as_f64()
+        .expect("summary.json has an objective")
+}
+
+/// Solves `problems/<name>.toml` and compares with the reference: objective to `obj_tol`
+/// relative, every state's RMS difference over the nodes below `rms_tol` (states are O(1):
+/// radians, rad/s, activations, normalized fiber lengths).
+fn regression(name: &str, obj_tol: f64, rms_tol: f64) {
+    let p = load(&root().join(format!("problems/{name}.toml"))).unwrap();
+    let r = run_stages(&p, None, &RunOptions::default()).unwrap();
+    let s = r.last();
+    assert!(
+        matches!(s.status, SqpStatus::Converged | SqpStatus::Acceptable),
+        "{name}: {:?}",
+        s.status
+    );
+    let reference = reference_objective(name);
+    let rel = (s.objective - reference).abs() / reference.abs();
+    assert!(
+        rel < obj_tol,
+        "{name}: objective {} vs reference {reference} (rel {rel:.1e})",
+        s.objective
+    );
+    let text = std::fs::read_to_string(root().join(format!("tests/reference/{name}.sto"))).unwrap();
+    let table = parse_table(&text, false).unwrap();
+    let refr = read_trajectory(&table, &p.labels).expect("a complete reference solution");
+    let ours = &s.trajectories[0];
+    assert_eq!(ours.time.len(), refr.time.len(), "{name}: mesh");
+    for (i, state) in ours.state_names.iter().enumerate() {
+        let j = refr.state_names.iter().position(|n| n == state).unwrap();
+        let sq: f64 = ours
+            .states
+            .iter()
+            .zip(&refr.states)
+            .map(|(a, b)| (a[i] - b[j]).powi(2))
+            .sum();
+        let rms = (sq / ours.states.len() as f64).sqrt();
+        assert!(rms < rms_tol, "{name} {state}: RMS difference {rms:.2e}");
+    }
+}
+
+#[test]
+fn hanging_mass_matches_its_reference() {
+    regression("hanging_mass", 1e-6, 1e-5);
+}
+
+#[test]
+fn pendulum_matches_its_reference() {
+    regression("pendulum", 1e-6, 1e-5);
+}
+
+#[test]
+fn arm26_reach_matches_its_reference() {
+    // Stops at `acceptable` (KKT 4e-5): compared more loosely.
+    regression("arm26_reach", 1e-5, 1e-3);
+}
+
+#[test]
+fn warm_start_from_a_previous_solution_converges_faster() {
+    for name in ["pendulum", "arm26_reach"] {
+        let p = load(&root().join(format!("problems/{name}.toml"))).unwrap();
+        let cold = run_stages(&p, None, &RunOptions::default()).unwrap();
+        let c = cold.last();
+        // the solution as `hilltop solve` writes it, read back as `--guess` does
+        let sto = write_trajectory(
+            &p.name,
+            &c.trajectories[0],
+            &p.labels,
+            c.transcription.scheme,
+            "converged",
+        );
+        let guess = parse_table(&sto, false).unwrap();
+        let warm = run_stages(&p, Some(&guess), &RunOptions::default()).unwrap();
+        let w = warm.last();
+        assert!(
+            matches!(w.status, SqpStatus::Converged | SqpStatus::Acceptable),
+            "{name}: {:?}",
+            w.status
+        );
+        println!(
+            "{name}: cold {} iterations, warm {} iterations",
+            c.stats.iterations, w.stats.iterations
+        );
+        assert!(
+            w.stats.iterations < c.stats.iterations,
+            "{name}: warm {} vs cold {} iterations",
+            w.stats.iterations,
+            c.stats.iterations
+        );
+        let rel = (w.objective - c.objective).abs() / c.objective;
+        assert!(
+            rel < 1e-5,
+            "{name}: warm objective {} vs {}",
+            w.objective,
+            c.objective
+        );
+    }
+}
