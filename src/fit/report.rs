@@ -130,7 +130,8 @@ pub fn summary_json(p: &FitProblem, r: &FitResult) -> serde_json::Value {
                 "start": s.start, "values": s.values, "objective": s.objective, "success": s.success,
             })).collect::<Vec<_>>(),
             "max_relative_difference": r.start_spread,
-            "agree": r.start_spread.map(|s| s < 1e-3),
+            "converged": r.starts.iter().filter(|x| x.success).count(),
+            "agree": r.start_spread.map(|s| s < 1e-3 && r.starts.iter().any(|x| x.success)),
         },
         "muscles": r.model.names.iter().zip(&r.model.muscles).zip(&r.model.arms).map(|((n, m), a)| json!({
             "name": n,
@@ -208,17 +209,35 @@ pub fn text(p: &FitProblem, r: &FitResult) -> String {
             t.r2
         );
     }
-    let _ = writeln!(s, "fit RMS {} N m", num(pooled_rms(&r.trials)));
+    let _ = writeln!(
+        s,
+        "fit RMS {} N m, pooled R^2 {:.4}",
+        num(pooled_rms(&r.trials)),
+        pooled_r2(&r.trials)
+    );
     if !r.predictions.is_empty() {
-        let _ = writeln!(s, "prediction RMS {} N m", num(pooled_rms(&r.predictions)));
-    }
-    if let Some(sp) = r.start_spread {
         let _ = writeln!(
             s,
-            "multi-start: {} runs, largest relative parameter difference {:.2e} ({})",
+            "prediction RMS {} N m, pooled R^2 {:.4}",
+            num(pooled_rms(&r.predictions)),
+            pooled_r2(&r.predictions)
+        );
+    }
+    if let Some(sp) = r.start_spread {
+        let ok = r.starts.iter().filter(|x| x.success).count();
+        let _ = writeln!(
+            s,
+            "multi-start: {} perturbed starts, {ok} converged; largest relative parameter \
+             difference of the converged ones from this fit {:.2e} ({})",
             r.starts.len(),
             sp,
-            if sp < 1e-3 { "agree" } else { "DISAGREE" }
+            if ok == 0 {
+                "no comparison"
+            } else if sp < 1e-3 {
+                "agree"
+            } else {
+                "DISAGREE"
+            }
         );
     }
     if let Some(n) = &r.covariance_note {
