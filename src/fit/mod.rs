@@ -474,7 +474,7 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
                         let names: Vec<String> = v
                             .iter()
                             .enumerate()
-                            .filter(|(_, c)| c.abs() > 0.2)
+                            .filter(|(_, c)| c.abs() >= 0.1)
                             .map(|(k, _)| p.params[free_idx[k]].name.clone())
                             .collect();
                         let dir: Vec<String> = v
