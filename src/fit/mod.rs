@@ -148,11 +148,7 @@ pub struct FitResult {
 /// Solver settings of a fit: Gauss-Newton (least squares), the file's tolerance and limit.
 pub fn sqp_settings(p: &FitProblem) -> SqpSettings {
     SqpSettings {
-        hessian: if std::env::var_os("HILLTOP_FIT_EXACT").is_some() {
-            HessianStrategy::Auto
-        } else {
-            HessianStrategy::GaussNewton
-        },
+        hessian: HessianStrategy::GaussNewton,
         tol: p.settings.tol,
         max_iter: p.settings.max_iter,
         ..SqpSettings::default()
