@@ -212,7 +212,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown coordinate",
             BASE.replace("q = [-0.5, 1.5]", "qq = [-0.5, 1.5]"),
-            "error: bad.toml:9:1: `phase[0].bounds.qq`: unknown variable `qq`; did you mean `q`? (states: q, q_dot, muscle1_a, muscle1_l, muscle2_a, muscle2_l; controls: muscle1_e, muscle2_e)",
+            "error: bad.toml:9:1: `phase[0].bounds.qq`: unknown variable `qq`; did you mean `q`? (states: q, q_dot, muscle1_a, muscle2_a, muscle1_l, muscle2_l; controls: muscle1_e, muscle2_e)",
         ),
         (
             "unknown muscle",
