@@ -303,3 +303,20 @@ fn list_muscles_prints_the_library() {
     // without --out or --list-muscles it is a usage error
     assert_eq!(hilltop(&["curves"]).status.code(), Some(2));
 }
+
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    // `hilltop curves --list-muscles | head -0`: the reader is gone before the first line is
+    // written (closed right after spawning, long before the process gets to print).
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hilltop"))
+        .args(["curves", "--list-muscles"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_ne!(out.status.code(), Some(101), "{err}");
+}
