@@ -245,14 +245,13 @@ fn muscle_overrides_library_and_formalism_reach_the_muscles() {
         "{base}\n[model.muscles.muscle1]\nf_max = 1234.0\ntau_act = 0.02\nmodel = {{ force_length = \"hatze\" }}\n\
          [model.muscles.muscle2]\nlibrary = \"gait10dof18musc/soleus_r\"\n"
     );
-    // Such muscles are not the built-in pendulum's: until the musculoskeletal adapter lands,
-    // the model part refuses them with a message that names the muscle; the muscles themselves
-    // are resolved first (a bad value is reported as such, see tests/bad_inputs.rs).
-    let err = from_text(&text, "o.toml", &problems()).unwrap_err();
-    assert!(
-        err.message.contains("musculoskeletal collocation adapter"),
-        "{err}"
-    );
+    // The musculoskeletal adapter solves any muscles; the hand-written built-in pendulum
+    // (`dynamics = "builtin"`) refuses them with a message that names the muscle.
+    let p = from_text(&text, "o.toml", &problems()).unwrap();
+    assert_eq!(p.model.muscles[0].params.f_max, 1234.0);
+    let builtin = text.replace("[model]\n", "[model]\ndynamics = \"builtin\"\n");
+    let err = from_text(&builtin, "o.toml", &problems()).unwrap_err();
+    assert!(err.message.contains("built-in test"), "{err}");
     assert!(err.message.contains("muscle `muscle1`"), "{err}");
     let model = hilltop::problem::resolve::resolve_model_only(&text, &problems()).unwrap();
     let m = &model.muscles;

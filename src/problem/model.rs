@@ -140,12 +140,12 @@ pub fn builtin_dynamics(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
     builtin_bridge(m)
 }
 
-const ADAPTER_MISSING: &str = "this model is not one of hilltop-collocation's built-in test \
+const NOT_BUILTIN: &str = "this model is not one of hilltop-collocation's built-in test \
      models (hanging mass, pendulum)";
 
 fn builtin_bridge(m: &ResolvedModel) -> Result<BuiltDynamics, String> {
     let d = &m.description;
-    let refuse = |why: String| Err(format!("{ADAPTER_MISSING} ({why})"));
+    let refuse = |why: String| Err(format!("{NOT_BUILTIN} ({why})"));
     if d.bodies.len() != 1 || d.joints.len() != 1 {
         return refuse(format!(
             "{} bodies and {} joints; the built-in models have one of each",
