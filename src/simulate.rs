@@ -284,21 +284,7 @@ pub fn read_controls(
     interpolation: Interpolation,
 ) -> Result<ControlTable, Failure> {
     let name = path.display().to_string();
-    let bytes = fs::read(path).map_err(|e| {
-        input(
-            &name,
-            format!(
-                "cannot read the controls file: {}",
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    "no such file".to_string()
-                } else {
-                    e.to_string()
-                }
-            ),
-        )
-    })?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| input(&name, "the controls file is not UTF-8 text"))?;
+    let text = Diagnostic::read_text(path, "the controls file")?;
     let csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));

@@ -622,21 +622,7 @@ fn sanitize(s: &str) -> String {
 /// Reads a `--guess` file (a previous `solution.sto`, any .sto/.mot, or .csv).
 pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
     let name = path.display().to_string();
-    let bytes = fs::read(path).map_err(|e| {
-        Failure::from(Diagnostic::file(
-            &name,
-            format!(
-                "cannot read the guess file: {}",
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    "no such file".to_string()
-                } else {
-                    e.to_string()
-                }
-            ),
-        ))
-    })?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| Failure::from(Diagnostic::file(&name, "the guess file is not UTF-8 text")))?;
+    let text = Diagnostic::read_text(path, "the guess file")?;
     let csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));

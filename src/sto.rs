@@ -157,6 +157,22 @@ fn point_of_row(scheme: Scheme, k: usize) -> usize {
     }
 }
 
+/// 1-based line numbers of the data rows of a storage file (after `endheader` and the column
+/// labels, blank lines skipped), for messages about a row.
+pub fn data_line_numbers(text: &str) -> Vec<usize> {
+    let end = text
+        .lines()
+        .position(|l| l.trim().eq_ignore_ascii_case("endheader"))
+        .unwrap_or(0);
+    text.lines()
+        .enumerate()
+        .skip(end + 1)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .skip(1)
+        .map(|(i, _)| i + 1)
+        .collect()
+}
+
 /// Writes one phase's trajectory as an OpenSim storage file; `status` goes into the header
 /// (`converged`, `failed`, `interrupted`, ...).
 pub fn write_trajectory(
@@ -309,18 +325,7 @@ pub fn parse_table(text: &str, csv: bool) -> Result<DataTable, (usize, String)> 
             other => (0, other.to_string()),
         })?;
         // StoTable does not keep line numbers of rows; recover them for messages.
-        let end = text
-            .lines()
-            .position(|l| l.trim().eq_ignore_ascii_case("endheader"))
-            .unwrap_or(0);
-        let data_lines: Vec<usize> = text
-            .lines()
-            .enumerate()
-            .skip(end + 1)
-            .filter(|(_, l)| !l.trim().is_empty())
-            .skip(1)
-            .map(|(i, _)| i + 1)
-            .collect();
+        let data_lines = data_line_numbers(text);
         let rows = t
             .rows
             .into_iter()

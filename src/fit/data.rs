@@ -139,18 +139,7 @@ fn parse_value(tok: &str) -> Result<f64, String> {
 fn read_sto(text: &str, file: &str) -> Result<RawTable, Diagnostic> {
     let t = crate::sto::parse_table(text, false)
         .map_err(|(line, msg)| at_line(file, text, line, msg))?;
-    let end = text
-        .lines()
-        .position(|l| l.trim().eq_ignore_ascii_case("endheader"))
-        .unwrap_or(0);
-    let lines: Vec<usize> = text
-        .lines()
-        .enumerate()
-        .skip(end + 1)
-        .filter(|(_, l)| !l.trim().is_empty())
-        .skip(1)
-        .map(|(i, _)| i + 1)
-        .collect();
+    let lines = crate::sto::data_line_numbers(text);
     let mut labels = vec!["time".to_string()];
     labels.extend(t.labels.iter().cloned());
     let mut columns = vec![t.time.clone()];

@@ -117,6 +117,21 @@ impl Diagnostic {
         }
     }
 
+    /// Reads `path` as UTF-8 text; failures name the file and `what` it is (e.g. "the guess
+    /// file"): "cannot read the guess file: no such file", "the guess file is not UTF-8 text".
+    pub fn read_text(path: &std::path::Path, what: &str) -> Result<String, Diagnostic> {
+        let name = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| {
+            let why = match e.kind() {
+                std::io::ErrorKind::NotFound => "no such file".to_string(),
+                _ => e.to_string(),
+            };
+            Diagnostic::file(&name, format!("cannot read {what}: {why}"))
+        })?;
+        String::from_utf8(bytes)
+            .map_err(|_| Diagnostic::file(&name, format!("{what} is not UTF-8 text")))
+    }
+
     /// The first line: `file:line:column: field: message`.
     pub fn headline(&self) -> String {
         let mut s = self.file.clone();

@@ -205,20 +205,7 @@ pub struct Stage {
 /// Reads and checks a problem file.
 pub fn load(path: &Path) -> Result<Problem, Diagnostic> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        Diagnostic::file(
-            &name,
-            format!(
-                "cannot read the problem file: {}",
-                match e.kind() {
-                    std::io::ErrorKind::NotFound => "no such file".to_string(),
-                    _ => e.to_string(),
-                }
-            ),
-        )
-    })?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| Diagnostic::file(&name, "the problem file is not UTF-8 text"))?;
+    let text = Diagnostic::read_text(path, "the problem file")?;
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
