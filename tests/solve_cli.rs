@@ -374,3 +374,51 @@ fn guesses_from_files_fill_missing_variables() {
             .all(|x| (x - v).abs() < 1e-15)
     );
 }
+
+#[test]
+fn check_accepts_every_example_problem() {
+    // Every problem file in problems/ (the fit files have their own command) loads and
+    // transcribes; `hilltop check` exits 0 and reports its size.
+    let mut n = 0;
+    for e in std::fs::read_dir(root().join("problems")).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".toml") || name.starts_with("fit_") {
+            continue;
+        }
+        let (code, out, err) = hilltop(&["check", &format!("problems/{name}")], &root());
+        assert_eq!(code, 0, "{name}: {err}");
+        assert!(
+            out.contains("is valid") && out.contains("variables"),
+            "{name}: {out}"
+        );
+        n += 1;
+    }
+    assert!(n >= 5, "{n} example problems");
+}
+
+#[test]
+fn fiber_equilibrium_applies_to_file_guesses() {
+    // `fibers = "equilibrium"` with a file guess: the fiber columns are replaced by the static
+    // equilibrium, whose contraction residual (Eq. 41 with zero velocities) is zero.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("q.csv");
+    std::fs::write(&csv, "time,q\n0,0\n0.3,0.2\n0.6,1\n").unwrap();
+    let p = load(&root().join("problems/pendulum.toml")).unwrap();
+    assert!(p.guess.fiber_equilibrium);
+    let ocp = build_ocp(&p);
+    let table = parse_table(&std::fs::read_to_string(&csv).unwrap(), true).unwrap();
+    let g = &build_guess(&p, &ocp, Some(&table)).unwrap()[0];
+    let l = g.state("muscle1_l").unwrap();
+    let q = g.state("q").unwrap();
+    let a = g.state("muscle1_a").unwrap();
+    for k in 0..l.len() {
+        let lm = p.model.body.muscle_length(0, &[q[k]]);
+        let r = p.model.muscles[0].contraction_residual(a[k], l[k], 0.0, lm, 0.0);
+        assert!(r.abs() < 1e-9, "node {k}: residual {r}, l = {}", l[k]);
+        assert!(
+            (l[k] - 1.0).abs() > 1e-6,
+            "node {k}: fiber still at the [guess] value"
+        );
+    }
+}

@@ -355,7 +355,7 @@ fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
             g.states[k][l] = eq;
         }
         let n = g.time.len();
-        for c in 0..g.point_time.len() {
+        for c in 0..g.point_time.len().min(g.state_derivatives.len()) {
             let t = g.point_time[c];
             let k = g.time.partition_point(|&s| s < t).clamp(1, n - 1);
             g.state_derivatives[c][l] =
@@ -375,7 +375,13 @@ pub fn build_guess(
     let file = file.or(p.guess.file.as_ref().map(|f| &f.table));
     (0..p.phases.len())
         .map(|pi| match file {
-            Some(t) if t.time.len() >= 2 => Ok(guess_from_table(p, pi, t)),
+            Some(t) if t.time.len() >= 2 => {
+                let mut g = guess_from_table(p, pi, t);
+                if p.guess.fiber_equilibrium {
+                    equilibrate_fibers(p, &mut g)?;
+                }
+                Ok(g)
+            }
             _ => {
                 let (x0, x1, u) = formula_guess(p, pi);
                 let nodes = if p.guess.fiber_equilibrium {
