@@ -2,7 +2,8 @@
 //! profile and writes `BENCHMARKS.md`: NLP sizes, SQP and QP iterations, and the wall time split
 //! into evaluation (NLP callbacks: values, Jacobians, Hessians) / QP (Clarabel) / other (the
 //! SQP's own work), medians of the three runs. `cargo bench -p hilltop --bench examples`
-//! (`-- <name>` to run only problems whose file name contains `<name>`).
+//! (`-- <name> [<name> ...]` to run only problems whose file name contains one of them;
+//! `benches/examples_notes.md` is appended to the output).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -20,20 +21,29 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
-    let mut files: Vec<_> = std::fs::read_dir(root.join("problems"))
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    let mut all: Vec<_> = std::fs::read_dir(root.join("problems"))
         .expect("problems/")
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .filter(|p| {
-            filter
-                .as_deref()
-                .is_none_or(|f| p.file_name().unwrap().to_string_lossy().contains(f))
-        })
         .collect();
-    files.sort();
-    let mut table = String::new();
+    all.sort();
     let mut notes = String::new();
+    let (files, skipped): (Vec<_>, Vec<_>) = all.into_iter().partition(|p| {
+        let n = p.file_name().unwrap().to_string_lossy().into_owned();
+        filters.is_empty() || filters.iter().any(|f| n.contains(f.as_str()))
+    });
+    for p in &skipped {
+        let name = p.file_stem().unwrap().to_string_lossy();
+        let _ = writeln!(
+            notes,
+            "- `{name}`: not selected on this run (filters {filters:?})"
+        );
+    }
+    let mut table = String::new();
     for f in &files {
         let name = f.file_stem().unwrap().to_string_lossy().into_owned();
         let p = match load(f) {
@@ -133,6 +143,11 @@ fn main() {
     md.push_str(&table);
     if !notes.is_empty() {
         let _ = writeln!(md, "\nNot benchmarked:\n\n{notes}");
+    }
+    // Hand-written remarks (measurements outside this harness), kept across regenerations.
+    if let Ok(extra) = std::fs::read_to_string(root.join("benches/examples_notes.md")) {
+        md.push('\n');
+        md.push_str(&extra);
     }
     let out = root.join("BENCHMARKS.md");
     std::fs::write(&out, &md).expect("write BENCHMARKS.md");
