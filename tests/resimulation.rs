@@ -115,3 +115,32 @@ fn resimulation_problems_are_a_status() {
     assert_eq!(rep.status, "error");
     assert!(rep.message.contains("no state `q`"), "{}", rep.message);
 }
+
+/// arm26_reach with midpoint at N = 25, 50, 100: the largest coordinate deviation (the elbow)
+/// shrinks by more than 3x per doubling (second order: 0.20, 0.042, 0.010 rad measured) and is
+/// below 0.02 rad at N = 100. Backward Euler is first order and open-loop re-simulation of the arm
+/// amplifies its error (0.33 rad at N = 200, measured), so the arm is checked with midpoint.
+#[test]
+fn arm26_midpoint_resimulation_deviation_shrinks() {
+    let mut p = load(&root().join("problems/arm26_reach.toml")).unwrap();
+    let mut prev = f64::INFINITY;
+    for n in [25, 50, 100] {
+        p.stages[0].transcription = Transcription::new(Scheme::Midpoint, n);
+        let r = run_stages(&p, None, &RunOptions::default()).unwrap();
+        assert!(r.success(&p), "N={n}: {:?}", r.last().status);
+        let rep = resimulation_check(
+            &p,
+            &r.last().trajectories[0],
+            Scheme::Midpoint,
+            &resimulation_settings(),
+        );
+        assert_eq!(rep.status, "success", "N={n}: {}", rep.message);
+        let e = rep.deviation["r_elbow_flex"].max;
+        let s = rep.deviation["r_shoulder_elev"].max;
+        println!("arm26 midpoint N={n}: elbow max {e:.3e} rad, shoulder max {s:.3e} rad");
+        assert_eq!(rep.max_coordinate_deviation, e.max(s));
+        assert!(e.max(s) < prev / 3.0, "N={n}: {e:e} after {prev:e}");
+        prev = e.max(s);
+    }
+    assert!(prev < 0.02, "N=100: {prev:e} rad");
+}
