@@ -1,17 +1,17 @@
 //! The optimal-control problem and the initial guess of a checked [`Problem`].
 
-use hilltop_collocation::{Constraint, Duration, Goal, Ocp, Phase, TermSpec, Trajectory, Var};
+use hilltop_collocation::{
+    Constraint, Duration, EffortTerm, Goal, Ocp, Phase, TermSpec, Trajectory, Var,
+};
 
 use super::model::{activation_state, fiber_state, speed_state};
 use super::schema::GuessKind;
-use super::terms::{
-    AverageSpeedTerm, DurationTerm, EffortTerm, MetabolicTerm, TorqueTrackTerm, TrackTerm,
-};
+use super::terms::{AverageSpeedTerm, DurationTerm, MetabolicTerm, TorqueTrackTerm, TrackTerm};
 use super::{GoalDetail, PhaseSpec, Problem};
 use crate::sto::{DataTable, VarRef, degree_factor, read_trajectory};
 
 /// Largest number of controls one effort term reads (the collocation dual size limit).
-const EFFORT_CHUNK: usize = 32;
+const EFFORT_CHUNK: usize = hilltop_collocation::term::MAX_DIRECTIONS;
 
 /// Builds the hilltop-collocation problem: one phase per `[[phase]]` on the problem's dynamics,
 /// with its bounds, boundary conditions, goals (each collocation goal named after its problem
@@ -331,36 +331,35 @@ pub const EQUILIBRIUM_GUESS_NODES: usize = 101;
 /// `equilibrium_fiber_length`: Eq. 41 with zero velocities, shortest root) for the node's
 /// activation and muscle length, with backward-difference derivatives on the node grid.
 fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
-    let body = &p.model.body;
-    let coords = p.model.coordinate_names();
-    let col = |n: &str| g.state_names.iter().position(|s| s == n);
-    let qcols: Vec<Option<usize>> = coords.iter().map(|c| col(c)).collect();
+    let col = |g: &Trajectory, n: &str| g.state_names.iter().position(|s| s == n);
+    let qcols: Vec<Option<usize>> = p
+        .model
+        .coordinate_names()
+        .iter()
+        .map(|c| col(g, c))
+        .collect();
+    let time = g.time.clone();
+    let mut q = vec![0.0; qcols.len()];
     for (m, name) in p.model.muscle_names().iter().enumerate() {
-        let (Some(a), Some(l)) = (col(&activation_state(name)), col(&fiber_state(name))) else {
+        let (Some(a), Some(l)) = (col(g, &activation_state(name)), col(g, &fiber_state(name)))
+        else {
             continue;
         };
-        for k in 0..g.states.len() {
-            let s = &g.states[k];
-            let q: Vec<f64> = qcols.iter().map(|c| c.map_or(0.0, |i| s[i])).collect();
-            let lm = body.muscle_length(m, &q);
+        g.set_state_with(l, |k, s| {
+            for (qj, c) in q.iter_mut().zip(&qcols) {
+                *qj = c.map_or(0.0, |i| s[i]);
+            }
+            let lm = p.model.body.muscle_length(m, &q);
             let act = s[a].clamp(0.0, 1.0);
-            let eq = p.model.muscles[m]
+            p.model.muscles[m]
                 .equilibrium_fiber_length(act, lm)
                 .map_err(|e| {
                     format!(
                         "fiber equilibrium of `{name}` at t = {} s (a = {act}, L_m = {lm} m): {e}",
-                        g.time[k]
+                        time[k]
                     )
-                })?;
-            g.states[k][l] = eq;
-        }
-        let n = g.time.len();
-        for c in 0..g.point_time.len().min(g.state_derivatives.len()) {
-            let t = g.point_time[c];
-            let k = g.time.partition_point(|&s| s < t).clamp(1, n - 1);
-            g.state_derivatives[c][l] =
-                (g.states[k][l] - g.states[k - 1][l]) / (g.time[k] - g.time[k - 1]);
-        }
+                })
+        })?;
     }
     Ok(())
 }

@@ -6,27 +6,6 @@ use std::sync::Arc;
 use hilltop_collocation::{Scalar, Term};
 use hilltop_muscle::Muscle;
 
-/// `sqrt(w_j) u_j` per control (squared and integrated by the goal): effort.
-#[derive(Clone, Debug)]
-pub struct EffortTerm {
-    /// Square roots of the per-control weights.
-    pub sqrt_w: Vec<f64>,
-}
-
-impl Term for EffortTerm {
-    fn num_inputs(&self) -> usize {
-        self.sqrt_w.len()
-    }
-    fn num_outputs(&self) -> usize {
-        self.sqrt_w.len()
-    }
-    fn eval<T: Scalar>(&self, x: &[T], _data: &[f64], out: &mut [T]) {
-        for ((o, xi), w) in out.iter_mut().zip(x).zip(&self.sqrt_w) {
-            *o = *xi * *w;
-        }
-    }
-}
-
 /// A reference signal sampled at increasing times, linearly interpolated, ends held.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {

@@ -21,13 +21,16 @@ impl Term for Defect {
     }
 }
 
-/// Effort residuals `sqrt(w_j) u_j` (squared by the goal).
+/// Effort residuals `sqrt(w_j) u_j`, one per control (squared and integrated by the goal):
+/// the term behind [`crate::Goal::Effort`], public so callers can build effort integrands of
+/// their own (e.g. over a subset of controls or under their own goal name).
 #[derive(Clone, Debug)]
-pub(crate) struct Effort {
+pub struct EffortTerm {
+    /// Square roots of the per-control weights.
     pub sqrt_w: Vec<f64>,
 }
 
-impl Term for Effort {
+impl Term for EffortTerm {
     fn num_inputs(&self) -> usize {
         self.sqrt_w.len()
     }

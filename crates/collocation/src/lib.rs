@@ -59,6 +59,7 @@ pub mod term;
 mod trajectory;
 pub mod transcription;
 
+pub use builtin::EffortTerm;
 pub use check::{
     CheckSettings, DerivativeKind, DerivativeReport, EntryError, check_derivatives, random_point,
 };

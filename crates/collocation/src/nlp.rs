@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use hilltop_sqp::{CscPattern, EvalError, HessianBlock, Nlp};
 
-use crate::builtin::{Defect, Effort, Tracking, interpolate};
+use crate::builtin::{Defect, EffortTerm, Tracking, interpolate};
 use crate::error::{CollocationError, invalid_problem};
 use crate::problem::{Duration, Goal, Ocp, Tracked, Var};
 use crate::term::{
@@ -509,7 +509,7 @@ impl CollocationNlp {
                         Goal::Effort { weights } => {
                             b.pend.push(Pending {
                                 phase: pi,
-                                term: Arc::new(Effort {
+                                term: Arc::new(EffortTerm {
                                     sqrt_w: weights.iter().map(|w| w.1.sqrt()).collect(),
                                 }),
                                 label: "effort".into(),

@@ -93,6 +93,34 @@ impl Trajectory {
         })
     }
 
+    /// Sets state `i` at every node `k` to `value(k, &states[k])` and refreshes its derivative
+    /// at every evaluation point by the finite difference over the bracketing nodes (first and
+    /// last interval at the ends). For guesses whose values follow from other states, such as
+    /// fiber lengths at static equilibrium. Stops at the first error.
+    pub fn set_state_with<E>(
+        &mut self,
+        i: usize,
+        mut value: impl FnMut(usize, &[f64]) -> Result<f64, E>,
+    ) -> Result<(), E> {
+        for k in 0..self.states.len() {
+            let v = value(k, &self.states[k])?;
+            self.states[k][i] = v;
+        }
+        let n = self.time.len();
+        if n < 2 {
+            return Ok(());
+        }
+        for (t, d) in self
+            .point_time
+            .iter()
+            .zip(self.state_derivatives.iter_mut())
+        {
+            let k = self.time.partition_point(|&s| s < *t).clamp(1, n - 1);
+            d[i] = (self.states[k][i] - self.states[k - 1][i]) / (self.time[k] - self.time[k - 1]);
+        }
+        Ok(())
+    }
+
     /// State `name` at the nodes.
     pub fn state(&self, name: &str) -> Option<Vec<f64>> {
         let i = self.state_names.iter().position(|n| n == name)?;

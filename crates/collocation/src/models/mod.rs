@@ -23,7 +23,8 @@ use crate::trajectory::Trajectory;
 
 /// Replaces the fiber lengths of a guess by their static-equilibrium values (hilltop-muscle's
 /// `equilibrium_fiber_length`, shortest-fiber root, Eq. 41 with zero velocities) at the guessed
-/// activation and muscle length of every node, and zeroes their derivatives.
+/// activation and muscle length of every node, with finite-difference derivatives
+/// ([`Trajectory::set_state_with`]).
 ///
 /// `muscles[i] = (muscle, path, activation state, fiber state, coordinate state)`.
 pub(crate) fn equilibrate_fibers(
@@ -31,23 +32,11 @@ pub(crate) fn equilibrate_fibers(
     muscles: &[(Muscle, muscle_terms::LinearPath, usize, usize, usize)],
 ) -> Result<(), CollocationError> {
     for (m, path, a, l, q) in muscles {
-        for k in 0..guess.states.len() {
-            let s = &guess.states[k];
+        guess.set_state_with(*l, |_, s| {
             let lm = path.l0 + path.dl_dq * s[*q];
-            let act = s[*a].clamp(0.0, 1.0);
-            let eq = m
-                .equilibrium_fiber_length(act, lm)
-                .map_err(|e| invalid_model("muscle", format!("equilibrium guess: {e}")))?;
-            guess.states[k][*l] = eq;
-        }
-        // Fiber lengths now vary along the guess: derivatives by finite differences.
-        let n = guess.time.len();
-        for (c, t) in guess.point_time.clone().iter().enumerate() {
-            let k = guess.time.partition_point(|&s| s < *t).clamp(1, n - 1);
-            let dl = (guess.states[k][*l] - guess.states[k - 1][*l])
-                / (guess.time[k] - guess.time[k - 1]);
-            guess.state_derivatives[c][*l] = dl;
-        }
+            m.equilibrium_fiber_length(s[*a].clamp(0.0, 1.0), lm)
+                .map_err(|e| invalid_model("muscle", format!("equilibrium guess: {e}")))
+        })?;
     }
     Ok(())
 }
