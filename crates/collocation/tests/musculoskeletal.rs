@@ -25,8 +25,8 @@ fn model(name: &str) -> Arc<MusculoskeletalModel> {
 
 /// A minimum-effort phase of `name` with a free duration (so the duration's derivatives are
 /// checked too).
-fn ocp(name: &str) -> Ocp {
-    let m = Arc::new(musculoskeletal_model(name, model(name)).unwrap());
+fn ocp(name: &str, msk: Arc<MusculoskeletalModel>) -> Ocp {
+    let m = Arc::new(musculoskeletal_model(name, msk).unwrap());
     let controls: Vec<String> = m.controls.iter().map(|c| c.name.clone()).collect();
     let mut ph = Phase::new(
         name,
@@ -42,13 +42,14 @@ fn ocp(name: &str) -> Ocp {
 }
 
 fn check(name: &str, schemes: &[Scheme], n: usize, seeds: &[u64], settings: &CheckSettings) {
-    let ocp = ocp(name);
+    let msk = model(name);
+    let ocp = ocp(name, msk.clone());
     for &scheme in schemes {
         let mut nlp = CollocationNlp::new(&ocp, Transcription::new(scheme, n)).unwrap();
         for &seed in seeds {
             let (mut x, lambda) = random_point(&nlp, seed);
             if name == "gait2d" {
-                x = near_default_pose(&nlp, &x, seed);
+                x = near_default_pose(&nlp, &x, seed, &msk);
             }
             let rep = check_derivatives(&mut nlp, &x, 0.7, &lambda, settings).unwrap();
             println!("{name} {scheme:?} seed {seed}: {rep}");
@@ -66,9 +67,14 @@ fn check(name: &str, schemes: &[Scheme], n: usize, seeds: &[u64], settings: &Che
 /// +-0.1 rad (+-5 mm for the pelvis translations) and speeds within +-0.5: at arbitrary poses
 /// within the coordinate ranges the feet sink deep into the ground, contact forces reach 1e8 N
 /// and the finite differences drown in roundoff (eps |F| / h).
-fn near_default_pose(nlp: &CollocationNlp, x: &[f64], seed: u64) -> Vec<f64> {
-    let body = model("gait2d");
-    let body = body.body();
+fn near_default_pose(
+    nlp: &CollocationNlp,
+    x: &[f64],
+    seed: u64,
+    msk: &MusculoskeletalModel,
+) -> Vec<f64> {
+    let body = msk.body();
+    let q0 = body.default_q();
     let mut trajs = nlp.trajectories(x);
     let mut r = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     let mut unit = move || {
@@ -91,7 +97,7 @@ fn near_default_pose(nlp: &CollocationNlp, x: &[f64], seed: u64) -> Vec<f64> {
             0.1
         };
         for node in t.states.iter_mut() {
-            node[qi] = body.default_q()[k] + amp * unit();
+            node[qi] = q0[k] + amp * unit();
             node[vi] = 0.5 * unit();
         }
         for v in t.state_derivatives.iter_mut() {
