@@ -111,7 +111,8 @@ fn near_default_pose(
 /// For the OpenSim-based models, ten times the default thresholds: their stiff tendons
 /// (`k1 = F_o / (U_0 L_u)^2` up to 3e7 N/m^2) make the C1 kink of Eq. 8 at slack visible to
 /// central differences whenever a random tendon length falls within a step of `L_u` (error up to
-/// `k1 h / 2` in dF/dL); away from the kink the errors are at the 1e-7 level (printed).
+/// `k1 h / 2` in dF/dL); at the checked points the largest errors were 6.6e-7 (arm26 Jacobian) to
+/// 4.3e-6 (gait2d Hessian), printed by the test.
 fn loose() -> CheckSettings {
     CheckSettings {
         tolerance: 1e-5,
