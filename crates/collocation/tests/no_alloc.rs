@@ -1,5 +1,7 @@
 //! The fill loop allocates nothing: every value callback of the transcribed NLP is run under a
-//! counting global allocator after construction (patterns and scratch are built once).
+//! counting global allocator after construction (patterns and scratch are built once), for the
+//! two test models and for arm26 through the musculoskeletal adapter (whose per-thread piece
+//! scratch is made on the first evaluation, so one warm-up round runs before counting).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -28,11 +30,34 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// arm26 (problems/models/arm26.toml, default muscle mapping) as collocation dynamics, with a
+/// minimum-effort goal.
+fn arm26() -> hilltop_collocation::Ocp {
+    use std::sync::Arc;
+    let path = format!(
+        "{}/../../problems/models/arm26.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let body = hilltop_body::Model::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let msk = hilltop_model::MusculoskeletalModel::new(body, &Default::default()).unwrap();
+    let m = Arc::new(
+        hilltop_collocation::musculoskeletal::musculoskeletal_model("arm26", Arc::new(msk))
+            .unwrap(),
+    );
+    let controls: Vec<String> = m.controls.iter().map(|c| c.name.clone()).collect();
+    let mut ph =
+        hilltop_collocation::Phase::new("arm26", m, hilltop_collocation::Duration::Fixed(0.5));
+    let w: Vec<(&str, f64)> = controls.iter().map(|c| (c.as_str(), 1.0)).collect();
+    ph.minimize_effort(&w).unwrap();
+    hilltop_collocation::Ocp::single(ph)
+}
+
 #[test]
 fn value_callbacks_do_not_allocate() {
     let problems = [
         HangingMass::default().problem().unwrap(),
         Pendulum::default().problem().unwrap(),
+        arm26(),
     ];
     for ocp in &problems {
         for scheme in Scheme::ALL {
@@ -45,8 +70,11 @@ fn value_callbacks_do_not_allocate() {
             let mut hv = vec![0.0; nlp.hessian_pattern().nnz()];
             let blocks = nlp.hessian_blocks().unwrap();
             let mut bv = vec![0.0; blocks.iter().map(|b| b.vars.len().pow(2)).sum()];
-            let before = ALLOCS.load(Ordering::SeqCst);
-            for _ in 0..3 {
+            let mut before = 0;
+            for round in 0..4 {
+                if round == 1 {
+                    before = ALLOCS.load(Ordering::SeqCst);
+                }
                 let f = nlp.objective(&x).unwrap();
                 assert!(f.is_finite());
                 nlp.gradient(&x, &mut g).unwrap();
