@@ -97,6 +97,16 @@ pub struct SqpSettings {
     pub min_step: f64,
     /// Try a second-order correction when the full step is rejected (Maratos effect).
     pub second_order_correction: bool,
+    /// Adaptive step damping (a Levenberg-Marquardt-like trust region): after a step the line
+    /// search had to shorten to `alpha <= 1/8`, `damping * I` is added to the QP Hessian of the
+    /// next iterations (grown by up to 1000x per short step, shrunk 5x per full step). It keeps
+    /// the QP steps where the convexified model has little curvature (e.g. effort-only goals)
+    /// inside the region the line search accepts.
+    pub step_damping: bool,
+    /// First damping (scaled problem) after a short step; below it the damping drops to zero.
+    pub damping_min: f64,
+    /// Largest damping.
+    pub damping_max: f64,
     /// Clarabel's iteration limit per QP.
     pub qp_max_iter: u32,
     /// Clarabel's gap and feasibility tolerances (absolute and relative) per QP.
@@ -132,6 +142,9 @@ impl Default for SqpSettings {
             backtrack: 0.5,
             min_step: 1e-12,
             second_order_correction: true,
+            step_damping: true,
+            damping_min: 1e-4,
+            damping_max: 1e8,
             qp_max_iter: 100,
             qp_tol: 1e-9,
         }
@@ -168,6 +181,8 @@ impl SqpSettings {
             ("penalty_max", self.penalty_max),
             ("min_step", self.min_step),
             ("qp_tol", self.qp_tol),
+            ("damping_min", self.damping_min),
+            ("damping_max", self.damping_max),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -205,6 +220,13 @@ impl SqpSettings {
                 "regularization_decrease",
                 self.regularization_decrease,
                 "a number in (0, 1)",
+            ));
+        }
+        if self.damping_min > self.damping_max {
+            return Err(bad(
+                "damping_min",
+                self.damping_min,
+                "a value <= damping_max",
             ));
         }
         if self.penalty_init > self.penalty_max {

@@ -734,6 +734,7 @@ impl<N: Nlp> SqpSolver<N> {
         &mut self,
         st: &mut SqpStats,
         delta_start: f64,
+        damping: f64,
         mu: &mut f64,
         elastic_mode: &mut bool,
         theta1: f64,
@@ -785,7 +786,14 @@ impl<N: Nlp> SqpSolver<N> {
             } else {
                 &mut self.regular
             };
-            Self::load_qp(qp, &self.w, &self.p_diag, delta, *mu, &self.scaled);
+            Self::load_qp(
+                qp,
+                &self.w,
+                &self.p_diag,
+                delta + damping,
+                *mu,
+                &self.scaled,
+            );
             let out: QpOutcome = match timed(&mut st.qp_time, || qp.solve()) {
                 Ok(o) => o,
                 Err(e) => {
@@ -1033,6 +1041,8 @@ impl<N: Nlp> SqpSolver<N> {
         let mut acceptable_count = 0usize;
         let mut acceptable_ref = f64::INFINITY;
         let mut delta_bumped = false;
+        // Step damping (see `SqpSettings::step_damping`), added to delta in the QP only.
+        let mut damping = 0.0f64;
         let mut ls_failures = 0usize;
         let mut tiny_steps = 0usize;
         let mut last = IterationInfo {
@@ -1133,6 +1143,7 @@ impl<N: Nlp> SqpSolver<N> {
             let step = match self.compute_step(
                 &mut st,
                 delta_start,
+                damping,
                 &mut mu,
                 &mut elastic_mode,
                 theta1,
@@ -1155,6 +1166,8 @@ impl<N: Nlp> SqpSolver<N> {
             }
             // Multipliers from the QP may already certify optimality at x.
             let kkt_qp = self.kkt(true);
+            // |grad L(x, QP multipliers)| = |(P + delta I) d|: the force behind the step.
+            let force = inf_norm(&self.w.gl);
             if kkt_qp.overall <= s.tol && kkt_qp.constraint_violation <= s.constr_viol_tol {
                 self.w.lam.copy_from_slice(&self.w.lam_qp);
                 self.w.zx.copy_from_slice(&self.w.zx_qp);
@@ -1180,7 +1193,7 @@ impl<N: Nlp> SqpSolver<N> {
             }
             let dnorm = inf_norm(&self.w.d);
             last.qp_iterations = step.qp_iterations;
-            last.regularization = step.delta;
+            last.regularization = step.delta + damping;
             last.elastic = step.elastic;
             last.second_order_correction = false;
             last.step_norm = dnorm;
@@ -1295,6 +1308,9 @@ impl<N: Nlp> SqpSolver<N> {
                     };
                 }
                 // Recover: more regularization (or a BFGS reset) and try again from x.
+                if s.step_damping {
+                    damping = (damping * 1e3).clamp(s.damping_min, s.damping_max);
+                }
                 if let Some(b) = self.bfgs.as_mut() {
                     b.reset();
                 }
@@ -1304,6 +1320,26 @@ impl<N: Nlp> SqpSolver<N> {
                 continue;
             };
             ls_failures = 0;
+            if s.step_damping {
+                // Short step: the model trusted too far; damp the next QPs (more the shorter).
+                // Full step: relax towards the undamped model.
+                // A moderately shortened step keeps it, and so does a step whose predicted
+                // merit decrease is at round-off level (the line search only sees noise there).
+                let noise = -ddir <= 1e-10 * (1.0 + phi0.abs());
+                // The new damping alone would shorten a step in a direction without model
+                // curvature (|d| ~ force / damping) to the length the line search accepted.
+                if alpha <= 0.125 && !used_soc && !noise {
+                    let fit = force / (alpha * dnorm);
+                    damping = (damping * 10.0)
+                        .max(fit)
+                        .clamp(s.damping_min, s.damping_max);
+                } else if alpha == 1.0 {
+                    damping *= if used_soc { 0.5 } else { 0.1 };
+                    if damping < s.damping_min {
+                        damping = 0.0;
+                    }
+                }
+            }
             last.step_length = alpha;
             last.second_order_correction = used_soc;
             // Accept: x <- xt, multipliers move by alpha.
