@@ -127,7 +127,7 @@ mod solver;
 pub use hessian::{convexify_block, jacobi_eigen};
 pub use nlp::{CscPattern, EvalError, HessianBlock, Nlp};
 pub use observer::{IterationInfo, IterationPrinter, SqpObserver};
-pub use settings::{HessianStrategy, ScalingMethod, SqpSettings};
+pub use settings::{HessianStrategy, QpLinearSolver, ScalingMethod, SqpSettings};
 pub use solution::{
     Diagnostics, KktResiduals, Multipliers, QpStatus, SqpError, SqpSolution, SqpStats, SqpStatus,
     ViolatedConstraint,

@@ -25,6 +25,7 @@ use clarabel::solver::{
 };
 
 use crate::nlp::CscPattern;
+use crate::settings::QpLinearSolver;
 use crate::solution::QpStatus;
 
 /// What a QP row stands for.
@@ -310,7 +311,13 @@ pub(crate) struct ClarabelQp {
 impl ClarabelQp {
     /// `p_pattern` is the upper-triangle pattern of the n x n Hessian block; slack columns get no
     /// P entries.
-    pub fn new(layout: QpLayout, p_pattern: &CscPattern, max_iter: u32, tol: f64) -> Self {
+    pub fn new(
+        layout: QpLayout,
+        p_pattern: &CscPattern,
+        max_iter: u32,
+        tol: f64,
+        linear_solver: QpLinearSolver,
+    ) -> Self {
         let nv = layout.nvars();
         let mut p_colptr = p_pattern.colptr.clone();
         p_colptr.resize(nv + 1, p_pattern.nnz());
@@ -323,6 +330,14 @@ impl ClarabelQp {
             tol_gap_rel: tol,
             tol_feas: tol,
             tol_ktratio: 1e-6_f64.max(tol),
+            direct_solve_method: match linear_solver {
+                QpLinearSolver::Qdldl => "qdldl",
+                QpLinearSolver::Faer => "faer",
+            }
+            .to_string(),
+            // faer otherwise uses rayon's global pool (all cores): single-threaded was as fast
+            // on gait2d (2 cores) and keeps results independent of the machine's core count.
+            max_threads: 1,
             ..DefaultSettings::default()
         };
         let a = layout.a_init.clone();

@@ -39,6 +39,21 @@ pub enum ScalingMethod {
     GradientBased,
 }
 
+/// Sparse LDL factorization Clarabel uses for the QP's KKT system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum QpLinearSolver {
+    /// QDLDL: simplicial (column by column) LDL'; cheap for small, very sparse KKT systems.
+    #[default]
+    Qdldl,
+    /// faer's sparse LDL': supernodal (dense-block kernels) when the fill makes it pay,
+    /// so faster on KKT systems with dense per-node blocks (gait2d: 1.5x per Clarabel
+    /// iteration at 25 intervals, 2.4x at 50). Runs single-threaded. Not the default: HS078
+    /// ends in a QP `NumericalError` with it (QDLDL solves it).
+    Faer,
+}
+
 /// Settings of the SQP solver. All tolerances refer to the scaled problem unless said otherwise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -111,6 +126,8 @@ pub struct SqpSettings {
     pub qp_max_iter: u32,
     /// Clarabel's gap and feasibility tolerances (absolute and relative) per QP.
     pub qp_tol: f64,
+    /// Clarabel's sparse LDL factorization of the QP KKT system.
+    pub qp_linear_solver: QpLinearSolver,
 }
 
 impl Default for SqpSettings {
@@ -147,6 +164,7 @@ impl Default for SqpSettings {
             damping_max: 1e8,
             qp_max_iter: 100,
             qp_tol: 1e-9,
+            qp_linear_solver: QpLinearSolver::Qdldl,
         }
     }
 }

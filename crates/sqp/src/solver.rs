@@ -391,7 +391,13 @@ impl<N: Nlp> SqpSolver<N> {
         let raw = BoundInfo { xl, xu, cl, cu };
         let layout = QpLayout::new(&jp, &raw, false);
         let elastic_layout = QpLayout::new(&jp, &raw, true);
-        let regular = ClarabelQp::new(layout, &pp, settings.qp_max_iter, settings.qp_tol);
+        let regular = ClarabelQp::new(
+            layout,
+            &pp,
+            settings.qp_max_iter,
+            settings.qp_tol,
+            settings.qp_linear_solver,
+        );
         let w = Work {
             x: vec![0.0; n],
             xt: vec![0.0; n],
@@ -779,6 +785,7 @@ impl<N: Nlp> SqpSolver<N> {
                     &self.pp,
                     self.settings.qp_max_iter,
                     self.settings.qp_tol,
+                    self.settings.qp_linear_solver,
                 ));
             }
             let qp = if *elastic_mode {

@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use common::scalable::ChainedRosenbrock;
 use common::{DenseNlp, INF, kkt_check};
 use hilltop_sqp::{
-    HessianStrategy, IterationInfo, IterationPrinter, Multipliers, SqpError, SqpSettings,
-    SqpSolver, SqpStatus,
+    HessianStrategy, IterationInfo, IterationPrinter, Multipliers, QpLinearSolver, SqpError,
+    SqpSettings, SqpSolver, SqpStatus,
 };
 use num_dual::DualNum;
 
@@ -46,6 +46,9 @@ fn settings_default_serde_and_validate() {
     assert_eq!(t.tol, 1e-8);
     assert_eq!(t.hessian, HessianStrategy::DampedBfgs);
     assert_eq!(t.max_iter, s.max_iter);
+    let t: SqpSettings = toml::from_str("qp_linear_solver = \"qdldl\"").unwrap();
+    assert_eq!(t.qp_linear_solver, QpLinearSolver::Qdldl);
+    assert!(toml::from_str::<SqpSettings>("qp_linear_solver = \"mumps\"").is_err());
     let js = serde_json::to_string(&s).unwrap();
     assert_eq!(serde_json::from_str::<SqpSettings>(&js).unwrap(), s);
     assert!(
@@ -299,6 +302,44 @@ fn block_and_exact_strategies_agree_on_rosenbrock() {
         let sol = s.solve(&x0, None).unwrap();
         assert_eq!(sol.status, SqpStatus::Converged, "{h:?}");
         assert!(sol.x.iter().all(|v| (v - 1.0).abs() < 1e-6), "{h:?}");
+    }
+}
+
+/// Both KKT factorizations reach the known minimizers (HS71: Hock & Schittkowski 1981,
+/// x* = (1, 4.74299963, 3.82114998, 1.37940829); chained Rosenbrock: x* = 1) and agree closely.
+#[test]
+fn qp_linear_solvers_agree() {
+    let run = |ls: QpLinearSolver, chained: bool| {
+        let settings = SqpSettings {
+            qp_linear_solver: ls,
+            ..SqpSettings::default()
+        };
+        let sol = if chained {
+            let nlp = ChainedRosenbrock { n: 200 };
+            let x0 = nlp.start();
+            SqpSolver::new(nlp, settings).unwrap().solve(&x0, None)
+        } else {
+            SqpSolver::new(hs071(), settings)
+                .unwrap()
+                .solve(&HS071_X0, None)
+        };
+        let sol = sol.unwrap();
+        assert_eq!(sol.status, SqpStatus::Converged, "{ls:?}");
+        sol.x
+    };
+    for chained in [false, true] {
+        let q = run(QpLinearSolver::Qdldl, chained);
+        let f = run(QpLinearSolver::Faer, chained);
+        let expect: Vec<f64> = if chained {
+            vec![1.0; q.len()]
+        } else {
+            vec![1.0, 4.74299963, 3.82114998, 1.37940829]
+        };
+        for (i, e) in expect.iter().enumerate() {
+            assert!((q[i] - e).abs() < 1e-6, "qdldl x[{i}] = {}", q[i]);
+            assert!((f[i] - e).abs() < 1e-6, "faer x[{i}] = {}", f[i]);
+            assert!((q[i] - f[i]).abs() < 1e-8, "x[{i}]: {} vs {}", q[i], f[i]);
+        }
     }
 }
 
