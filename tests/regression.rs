@@ -79,6 +79,39 @@ fn arm26_reach_matches_its_reference() {
 }
 
 #[test]
+fn gait2d_track_matches_its_reference() {
+    // 25 SQP iterations to `acceptable` (KKT 4.5e-5, linear convergence): compared like arm26.
+    regression("gait2d_track", 1e-5, 1e-3);
+}
+
+/// gait2d_predict does not converge within the test budget (500 SQP iterations, see its header),
+/// so it gets no reference; this checks the start of that solve from its own file: from the
+/// tracking solution, 8 SQP iterations must lower the effort while staying feasible, as the
+/// release run recorded in the header does (0.10555 -> 0.10408 after 8 iterations there).
+#[test]
+fn gait2d_predict_makes_progress_from_its_file() {
+    let mut p = load(&root().join("problems/gait2d_predict.toml")).unwrap();
+    for st in &mut p.stages {
+        st.settings.max_iter = 8;
+    }
+    let r = run_stages(&p, None, &RunOptions::default()).unwrap();
+    let s = r.last();
+    assert_eq!(s.stats.iterations, 8, "{:?}", s.status);
+    // The start: the committed tracking solution, effort 0.1055 (tests/reference/gait2d_track.json).
+    let start = 0.1055;
+    assert!(
+        s.objective < start - 1e-3,
+        "effort {} after 8 iterations",
+        s.objective
+    );
+    assert!(
+        s.kkt.constraint_violation < 1e-3,
+        "max violation {:.1e}",
+        s.kkt.constraint_violation
+    );
+}
+
+#[test]
 fn warm_start_from_a_previous_solution_converges_faster() {
     for name in ["pendulum", "arm26_reach"] {
         let p = load(&root().join(format!("problems/{name}.toml"))).unwrap();

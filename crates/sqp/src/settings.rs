@@ -116,7 +116,8 @@ pub struct SqpSettings {
     /// search had to shorten to `alpha <= 1/8`, `damping * I` is added to the QP Hessian of the
     /// next iterations (grown by up to 1000x per short step, shrunk 5x per full step). It keeps
     /// the QP steps where the convexified model has little curvature (e.g. effort-only goals)
-    /// inside the region the line search accepts.
+    /// inside the region the line search accepts. Off by default: it changes the path of
+    /// problems whose short steps are harmless (arm26_reach ends at a worse point with it).
     pub step_damping: bool,
     /// First damping (scaled problem) after a short step; below it the damping drops to zero.
     pub damping_min: f64,
@@ -159,7 +160,7 @@ impl Default for SqpSettings {
             backtrack: 0.5,
             min_step: 1e-12,
             second_order_correction: true,
-            step_damping: true,
+            step_damping: false,
             damping_min: 1e-4,
             damping_max: 1e8,
             qp_max_iter: 100,

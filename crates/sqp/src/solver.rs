@@ -1335,11 +1335,17 @@ impl<N: Nlp> SqpSolver<N> {
                 let noise = -ddir <= 1e-10 * (1.0 + phi0.abs());
                 // The new damping alone would shorten a step in a direction without model
                 // curvature (|d| ~ force / damping) to the length the line search accepted.
+                // Already at its maximum and still short: damping does not help here; restart
+                // undamped rather than crawl.
                 if alpha <= 0.125 && !used_soc && !noise {
                     let fit = force / (alpha * dnorm);
-                    damping = (damping * 10.0)
-                        .max(fit)
-                        .clamp(s.damping_min, s.damping_max);
+                    damping = if damping >= s.damping_max {
+                        0.0
+                    } else {
+                        (damping * 10.0)
+                            .max(fit)
+                            .clamp(s.damping_min, s.damping_max)
+                    };
                 } else if alpha == 1.0 {
                     damping *= if used_soc { 0.5 } else { 0.1 };
                     if damping < s.damping_min {
