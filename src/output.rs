@@ -37,6 +37,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
+/// Writes each `(file name, contents)` of `files` and then `summary` as pretty JSON
+/// (`summary.json`) into `dir`, each atomically; the summary goes last, so its presence marks a
+/// complete set.
+pub fn write_files_and_summary(
+    dir: &Path,
+    files: &[(String, String)],
+    summary: &impl serde::Serialize,
+) -> Result<()> {
+    let json = serde_json::to_string_pretty(summary).context("cannot serialize summary.json")?;
+    for (name, text) in files {
+        write_atomic(&dir.join(name), text.as_bytes())?;
+    }
+    write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())
+}
+
 /// A table of equally long named columns (names carry units, e.g. `"t [s]"`).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Table {

@@ -37,7 +37,7 @@ use hilltop_sim::{
 use serde::Serialize;
 
 use crate::exit::Failure;
-use crate::output::{Table, write_atomic};
+use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
 use crate::problem::{Diagnostic, Problem};
 use crate::solve::RunResult;
@@ -1135,11 +1135,7 @@ pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<Vec<S
         deviation_from_solution,
         outputs: names.clone(),
     };
-    let json = serde_json::to_string_pretty(&summary).context("cannot serialize summary.json")?;
-    files.push(("summary.json".into(), json + "\n"));
-    for (name, text) in &files {
-        write_atomic(&dir.join(name), text.as_bytes())?;
-    }
+    write_files_and_summary(dir, &files, &summary)?;
     Ok(names)
 }
 

@@ -15,7 +15,7 @@ use hilltop_sqp::{
 use serde::Serialize;
 
 use crate::exit::Failure;
-use crate::output::{Table, write_atomic};
+use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
 use crate::problem::model::{activation_state, excitation_control, fiber_state, speed_state};
 use crate::problem::{Diagnostic, Problem, build_guess, build_ocp};
@@ -599,11 +599,7 @@ pub fn write_outputs(
         resimulation: crate::simulate::resimulation_summary(p, r),
         outputs: names.clone(),
     };
-    let json = serde_json::to_string_pretty(&summary).context("cannot serialize summary.json")?;
-    files.push(("summary.json".into(), json + "\n"));
-    for (name, text) in &files {
-        write_atomic(&dir.join(name), text.as_bytes())?;
-    }
+    write_files_and_summary(dir, &files, &summary)?;
     Ok(names)
 }
 

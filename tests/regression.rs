@@ -3,16 +3,13 @@
 //! provenance in tests/reference/SOURCE.md), and a warm start from a previous solution (`--guess`)
 //! must converge in fewer SQP iterations than the cold start.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::root;
 
 use hilltop::problem::load;
 use hilltop::solve::{RunOptions, run_stages};
 use hilltop::sto::{parse_table, read_trajectory, write_trajectory};
 use hilltop_sqp::SqpStatus;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
-}
 
 /// The reference objective recorded in `tests/reference/<name>.json` (a copy of the reference
 /// run's summary.json).

@@ -7,16 +7,13 @@
 //! midpoint and trapezoidal. The test asserts that it is small and shrinks as N grows; the
 //! figures are printed (`cargo test --test resimulation -- --nocapture`).
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::root;
 
 use hilltop::problem::{Problem, load};
 use hilltop::simulate::{ResimulationReport, resimulation_check, resimulation_settings};
 use hilltop::solve::{RunOptions, run_stages};
 use hilltop_collocation::{Scheme, Transcription};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
-}
 
 /// `problems/pendulum.toml` (its guess puts the fibers at static equilibrium; from `l = 1`
 /// hilltop-sqp stalls, see hilltop-collocation's `tests/solve.rs`).

@@ -5,28 +5,14 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+mod common;
+use common::{hilltop, root};
+
 use hilltop::problem::{build_guess, build_ocp, load};
 use hilltop::solve::{RunOptions, run_stages};
 use hilltop::sto::{parse_table, read_trajectory};
 use hilltop_collocation::models::{HangingMass, Pendulum};
 use hilltop_collocation::{Scheme, Transcription};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
-}
-
-fn hilltop(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hilltop"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// A copy of an example problem next to the real `models/` folder, with some lines replaced.
 fn variant(dir: &Path, example: &str, edits: &[(&str, &str)], extra: &str) -> PathBuf {

@@ -114,14 +114,15 @@ pub struct SqpSettings {
     pub second_order_correction: bool,
     /// Adaptive step damping (a Levenberg-Marquardt-like trust region): after a step the line
     /// search had to shorten to `alpha <= 1/8`, `damping * I` is added to the QP Hessian of the
-    /// next iterations (grown by up to 1000x per short step, shrunk 5x per full step). It keeps
-    /// the QP steps where the convexified model has little curvature (e.g. effort-only goals)
-    /// inside the region the line search accepts. Off by default: it changes the path of
+    /// next iterations, set to `max(10 damping, |grad L| / (alpha |d|))` so that a step along a
+    /// direction without model curvature shrinks to the length the line search accepted; it
+    /// shrinks 10x per full step (2x after an accepted second-order correction). For convexified
+    /// models that are flat, e.g. effort-only goals. Off by default: it changes the path of
     /// problems whose short steps are harmless (arm26_reach ends at a worse point with it).
     pub step_damping: bool,
     /// First damping (scaled problem) after a short step; below it the damping drops to zero.
     pub damping_min: f64,
-    /// Largest damping.
+    /// Largest damping; a short step taken at it resets the damping to zero.
     pub damping_max: f64,
     /// Clarabel's iteration limit per QP.
     pub qp_max_iter: u32,

@@ -3,8 +3,9 @@
 //! `min sum_i f(x_i)`, `f(x) = -cos(x) + x^4 / 1000`, on `[-1000, 1000]`, started where every
 //! `f''(x) = cos(x) + 0.012 x^2 < 0`: block convexification clips those 1x1 Hessian blocks to
 //! the eigenvalue floor, the undamped QP step runs to the variable bounds, and the line search
-//! has to backtrack about ten times. Checked independently: at the answer every `x_i` solves
-//! `f'(x) = sin(x) + 0.004 x^3 = 0` with `f''(x) > 0`.
+//! has to backtrack eight times (alpha = 2^-8, seen with `DAMPING_TRACE=1`). Checked
+//! independently: at the answer every `x_i` solves `f'(x) = sin(x) + 0.004 x^3 = 0` with
+//! `f''(x) > 0`.
 
 use hilltop_sqp::{CscPattern, EvalError, HessianBlock, Nlp, SqpSettings, SqpSolver, SqpStatus};
 
