@@ -1328,15 +1328,12 @@ impl<N: Nlp> SqpSolver<N> {
             };
             ls_failures = 0;
             if s.step_damping {
-                // Short step: the model trusted too far; damp the next QPs (more the shorter).
-                // Full step: relax towards the undamped model.
-                // A moderately shortened step keeps it, and so does a step whose predicted
-                // merit decrease is at round-off level (the line search only sees noise there).
+                // Short step: the model trusted too far. Damp the next QPs so that a step along
+                // a direction without model curvature (|d| ~ force / damping) has the length the
+                // line search accepted; at the maximum already, restart undamped instead of
+                // crawling. Full step: relax. A moderately short step keeps the damping, and so
+                // does one whose predicted merit decrease is at round-off (only noise is seen).
                 let noise = -ddir <= 1e-10 * (1.0 + phi0.abs());
-                // The new damping alone would shorten a step in a direction without model
-                // curvature (|d| ~ force / damping) to the length the line search accepted.
-                // Already at its maximum and still short: damping does not help here; restart
-                // undamped rather than crawl.
                 if alpha <= 0.125 && !used_soc && !noise {
                     let fit = force / (alpha * dnorm);
                     damping = if damping >= s.damping_max {
