@@ -544,18 +544,10 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
             ControlSource::Solution(dir) => {
                 let file = dir.join("solution.sto");
                 let fname = file.display().to_string();
-                let text = fs::read_to_string(&file).map_err(|e| {
-                    input(
-                        &fname,
-                        format!(
-                            "cannot read the solution: {}; expected a `hilltop solve` output directory",
-                            if e.kind() == std::io::ErrorKind::NotFound {
-                                "no such file".to_string()
-                            } else {
-                                e.to_string()
-                            }
-                        ),
-                    )
+                let text = Diagnostic::read_text(&file, "the solution").map_err(|mut d| {
+                    d.message
+                        .push_str("; expected a `hilltop solve` output directory");
+                    Failure::from(d)
                 })?;
                 let table = parse_table(&text, false).map_err(|(line, msg)| {
                     let mut d = Diagnostic::file(&fname, msg);

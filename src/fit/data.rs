@@ -35,18 +35,10 @@ fn at_line(file: &str, text: &str, line: usize, message: String) -> Diagnostic {
 /// .sto/.mot file. Every value must be a finite number; NaN, Inf and empty fields are errors
 /// with their line and column name.
 pub fn read_table(path: &Path, file: &str) -> Result<RawTable, Diagnostic> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Diagnostic::file(
-            file,
-            format!(
-                "cannot read the data file: {}",
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    "no such file".to_string()
-                } else {
-                    e.to_string()
-                }
-            ),
-        )
+    // named as the fit file wrote it (`file`), not by its resolved path
+    let text = Diagnostic::read_text(path, "the data file").map_err(|mut d| {
+        d.file = file.to_string();
+        d
     })?;
     let is_csv = path
         .extension()

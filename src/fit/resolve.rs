@@ -56,19 +56,7 @@ fn kp(segs: &[&dyn std::fmt::Display]) -> KeyPath {
 /// Reads and checks a fit file.
 pub fn load(path: &Path) -> Result<FitProblem, Diagnostic> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Diagnostic::file(
-            &name,
-            format!(
-                "cannot read the fit file: {}",
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    "no such file".to_string()
-                } else {
-                    e.to_string()
-                }
-            ),
-        )
-    })?;
+    let text = Diagnostic::read_text(path, "the fit file")?;
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
