@@ -112,13 +112,15 @@ pub struct SqpSettings {
     pub min_step: f64,
     /// Try a second-order correction when the full step is rejected (Maratos effect).
     pub second_order_correction: bool,
-    /// Adaptive step damping (a Levenberg-Marquardt-like trust region): after a step the line
-    /// search had to shorten to `alpha <= 1/8`, `damping * I` is added to the QP Hessian of the
-    /// next iterations, set to `max(10 damping, |grad L| / (alpha |d|))` so that a step along a
-    /// direction without model curvature shrinks to the length the line search accepted; it
-    /// shrinks 10x per full step (2x after an accepted second-order correction). For convexified
-    /// models that are flat, e.g. effort-only goals. Off by default: it changes the path of
-    /// problems whose short steps are harmless (arm26_reach ends at a worse point with it).
+    /// Adaptive step damping (a Levenberg-Marquardt-like trust region): `damping * D` is added to
+    /// the QP Hessian, `D` the diagonal `1 / clamp(xu - xl, 1, 1e3)^2` (1 where unbounded), so
+    /// the damping acts in a norm scaled by the variables' ranges. After a step the line search
+    /// cut to `alpha <= 1/8` it is sized so that a step along a direction without model curvature
+    /// has the accepted length (then multiplied by `nu`, doubling per consecutive cut); after a
+    /// full step it follows the ratio of actual to predicted merit decrease (/3 above 3/4, x2
+    /// below 1/4, kept between). For convexified models that are poor far from the solution,
+    /// e.g. effort-only goals with constraint curvature the clipping removes. Off by default: it
+    /// changes the path of problems whose short steps are harmless.
     pub step_damping: bool,
     /// First damping (scaled problem) after a short step; below it the damping drops to zero.
     pub damping_min: f64,

@@ -72,6 +72,10 @@ struct Work {
     zx_qp: Vec<f64>,
     sc: Vec<f64>,
     s_bfgs: Vec<f64>,
+    /// Per-variable weight of the step damping, `1 / clamp(xu - xl, 1, 1e3)^2` (1 for
+    /// unbounded variables): damps in a norm scaled by each variable's range, so that a
+    /// velocity with range 30 rad/s is not held to the step of an activation with range 1.
+    dscale: Vec<f64>,
 }
 
 /// A sparse SQP solver owning its NLP.
@@ -388,6 +392,18 @@ impl<N: Nlp> SqpSolver<N> {
         });
         let bfgs = (strategy == Strategy::Bfgs).then(|| DampedBfgs::new(n));
 
+        let dscale: Vec<f64> = xl
+            .iter()
+            .zip(&xu)
+            .map(|(&l, &u)| {
+                let r = u - l;
+                if r.is_finite() {
+                    1.0 / r.clamp(1.0, 1e3).powi(2)
+                } else {
+                    1.0
+                }
+            })
+            .collect();
         let raw = BoundInfo { xl, xu, cl, cu };
         let layout = QpLayout::new(&jp, &raw, false);
         let elastic_layout = QpLayout::new(&jp, &raw, true);
@@ -421,6 +437,7 @@ impl<N: Nlp> SqpSolver<N> {
             zx_qp: vec![0.0; n],
             sc: vec![1.0; m],
             s_bfgs: vec![0.0; n],
+            dscale,
         };
         Ok(Self {
             nlp,
@@ -696,18 +713,21 @@ impl<N: Nlp> SqpSolver<N> {
 
     // ---------------------------------------------------------------- the QP step
 
+    /// Loads P + delta I + damping D (D = [`Work::dscale`]), q, A and b into the QP.
+    #[allow(clippy::too_many_arguments)]
     fn load_qp(
         qp: &mut ClarabelQp,
         w: &Work,
         p_diag: &[usize],
         delta: f64,
+        damping: f64,
         mu: f64,
         bd: &BoundInfo,
     ) {
         qp.p.copy_from_slice(&w.pbase);
-        if delta > 0.0 {
-            for &k in p_diag {
-                qp.p[k] += delta;
+        if delta > 0.0 || damping > 0.0 {
+            for (&k, &dj) in p_diag.iter().zip(&w.dscale) {
+                qp.p[k] += delta + damping * dj;
             }
         }
         let n = w.g.len();
@@ -793,14 +813,7 @@ impl<N: Nlp> SqpSolver<N> {
             } else {
                 &mut self.regular
             };
-            Self::load_qp(
-                qp,
-                &self.w,
-                &self.p_diag,
-                delta + damping,
-                *mu,
-                &self.scaled,
-            );
+            Self::load_qp(qp, &self.w, &self.p_diag, delta, damping, *mu, &self.scaled);
             let out: QpOutcome = match timed(&mut st.qp_time, || qp.solve()) {
                 Ok(o) => o,
                 Err(e) => {
@@ -1050,6 +1063,7 @@ impl<N: Nlp> SqpSolver<N> {
         let mut delta_bumped = false;
         // Step damping (see `SqpSettings::step_damping`), added to delta in the QP only.
         let mut damping = 0.0f64;
+        let mut nu = 2.0f64;
         let mut ls_failures = 0usize;
         let mut tiny_steps = 0usize;
         let mut last = IterationInfo {
@@ -1236,6 +1250,7 @@ impl<N: Nlp> SqpSolver<N> {
             let mut accepted: Option<f64> = None;
             let mut soc_done = !s.second_order_correction || m == 0;
             let mut used_soc = false;
+            let mut phi_acc = phi0;
             while alpha >= s.min_step {
                 for j in 0..n {
                     self.w.xt[j] =
@@ -1252,6 +1267,7 @@ impl<N: Nlp> SqpSolver<N> {
                     || (ddir >= 0.0 && phit < phi0)
                 {
                     accepted = ft.ok();
+                    phi_acc = phit;
                     break;
                 }
                 if alpha == 1.0 && !soc_done && phit.is_finite() {
@@ -1289,6 +1305,7 @@ impl<N: Nlp> SqpSolver<N> {
                                 if phis <= phi0 + s.armijo * ddir.min(0.0) {
                                     st.soc_accepted += 1;
                                     used_soc = true;
+                                    phi_acc = phis;
                                     accepted = Some(fs);
                                     break;
                                 }
@@ -1328,23 +1345,50 @@ impl<N: Nlp> SqpSolver<N> {
             };
             ls_failures = 0;
             if s.step_damping {
-                // Short step: the model trusted too far. Damp the next QPs so that a step along
-                // a direction without model curvature (|d| ~ force / damping) has the length the
-                // line search accepted; at the maximum already, restart undamped instead of
-                // crawling. Full step: relax. A moderately short step keeps the damping, and so
-                // does one whose predicted merit decrease is at round-off (only noise is seen).
+                // Trust-region-like update of the damping from how well the QP model predicted
+                // the merit change (ratio = actual / predicted decrease, the model without its
+                // damping term). A step the line search cut to <= 1/8 means the model was
+                // trusted too far: the first time, size the damping so that a step along a
+                // direction without model curvature (|D d| ~ force / damping) has the accepted
+                // length; afterwards multiply it by nu, which doubles per consecutive cut (at
+                // the maximum already: restart undamped). A full step (or an accepted
+                // second-order correction) relaxes it by 3 when the model was good
+                // (ratio > 3/4), keeps it when fair, doubles it when poor (< 1/4). Steps whose
+                // predicted decrease is at round-off leave it alone (only noise is seen).
                 let noise = -ddir <= 1e-10 * (1.0 + phi0.abs());
+                let dd: f64 = self
+                    .w
+                    .d
+                    .iter()
+                    .zip(&self.w.dscale)
+                    .map(|(d, s)| d * d * s)
+                    .sum();
+                let dpd_model = step.dpd - damping * dd - step.delta * dot(&self.w.d, &self.w.d);
+                let a = if used_soc { 1.0 } else { alpha };
+                let pred = -a * ddir - 0.5 * a * a * dpd_model;
+                let ratio = (phi0 - phi_acc) / pred;
                 if alpha <= 0.125 && !used_soc && !noise {
-                    let fit = force / (alpha * dnorm);
                     damping = if damping >= s.damping_max {
                         0.0
+                    } else if damping == 0.0 {
+                        let dw = self
+                            .w
+                            .d
+                            .iter()
+                            .zip(&self.w.dscale)
+                            .fold(0.0f64, |m, (d, s)| m.max((d * s).abs()));
+                        (force / (alpha * dw)).clamp(s.damping_min, s.damping_max)
                     } else {
-                        (damping * 10.0)
-                            .max(fit)
-                            .clamp(s.damping_min, s.damping_max)
+                        (damping * nu).clamp(s.damping_min, s.damping_max)
                     };
-                } else if alpha == 1.0 {
-                    damping *= if used_soc { 0.5 } else { 0.1 };
+                    nu *= 2.0;
+                } else if alpha == 1.0 && pred > 0.0 && ratio.is_finite() && !noise {
+                    if ratio > 0.75 {
+                        damping /= 3.0;
+                    } else if ratio < 0.25 {
+                        damping *= 2.0;
+                    }
+                    nu = 2.0;
                     if damping < s.damping_min {
                         damping = 0.0;
                     }
