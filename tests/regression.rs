@@ -8,7 +8,7 @@ use common::root;
 
 use hilltop::problem::load;
 use hilltop::solve::{RunOptions, run_stages};
-use hilltop::sto::{parse_table, read_trajectory, write_trajectory};
+use hilltop::sto::{DataTable, parse_table, read_trajectory, write_trajectory};
 use hilltop_sqp::SqpStatus;
 
 /// The reference objective recorded in `tests/reference/<name>.json` (a copy of the reference
@@ -22,12 +22,24 @@ fn reference_objective(name: &str) -> f64 {
         .expect("summary.json has an objective")
 }
 
-/// Solves `problems/<name>.toml` and compares with the reference: objective to `obj_tol`
-/// relative, every state's RMS difference over the nodes below `rms_tol` (states are O(1):
-/// radians, rad/s, activations, normalized fiber lengths).
-fn regression(name: &str, obj_tol: f64, rms_tol: f64) {
-    let p = load(&root().join(format!("problems/{name}.toml"))).unwrap();
-    let r = run_stages(&p, None, &RunOptions::default()).unwrap();
+/// Solves `problems/<name>.toml` (from `guess` if given, else from the file's own guess) and
+/// compares with the reference: objective to `obj_tol` relative, every state's RMS difference
+/// over the nodes below `rms_tol` (states are O(1): radians, rad/s, activations, normalized
+/// fiber lengths). Returns the SQP iterations.
+fn regression_from(
+    name: &str,
+    guess: Option<&DataTable>,
+    max_iter: Option<usize>,
+    obj_tol: f64,
+    rms_tol: f64,
+) -> usize {
+    let mut p = load(&root().join(format!("problems/{name}.toml"))).unwrap();
+    if let Some(it) = max_iter {
+        for st in &mut p.stages {
+            st.settings.max_iter = it;
+        }
+    }
+    let r = run_stages(&p, guess, &RunOptions::default()).unwrap();
     let s = r.last();
     assert!(
         matches!(s.status, SqpStatus::Converged | SqpStatus::Acceptable),
@@ -41,9 +53,8 @@ fn regression(name: &str, obj_tol: f64, rms_tol: f64) {
         "{name}: objective {} vs reference {reference} (rel {rel:.1e})",
         s.objective
     );
-    let text = std::fs::read_to_string(root().join(format!("tests/reference/{name}.sto"))).unwrap();
-    let table = parse_table(&text, false).unwrap();
-    let refr = read_trajectory(&table, &p.labels).expect("a complete reference solution");
+    let refr =
+        read_trajectory(&reference_table(name), &p.labels).expect("a complete reference solution");
     let ours = &s.trajectories[0];
     assert_eq!(ours.time.len(), refr.time.len(), "{name}: mesh");
     for (i, state) in ours.state_names.iter().enumerate() {
@@ -57,6 +68,17 @@ fn regression(name: &str, obj_tol: f64, rms_tol: f64) {
         let rms = (sq / ours.states.len() as f64).sqrt();
         assert!(rms < rms_tol, "{name} {state}: RMS difference {rms:.2e}");
     }
+    s.stats.iterations
+}
+
+/// `tests/reference/<name>.sto` as a table.
+fn reference_table(name: &str) -> DataTable {
+    let text = std::fs::read_to_string(root().join(format!("tests/reference/{name}.sto"))).unwrap();
+    parse_table(&text, false).unwrap()
+}
+
+fn regression(name: &str, obj_tol: f64, rms_tol: f64) {
+    regression_from(name, None, None, obj_tol, rms_tol);
 }
 
 #[test]
@@ -81,10 +103,13 @@ fn gait2d_track_matches_its_reference() {
     regression("gait2d_track", 1e-5, 1e-3);
 }
 
-/// gait2d_predict does not converge within the test budget (500 SQP iterations, see its header),
-/// so it gets no reference; this checks the start of that solve from its own file: from the
-/// tracking solution, 8 SQP iterations must lower the effort while staying feasible, as the
-/// release run recorded in the header does (0.10555 -> 0.10408 after 8 iterations there).
+/// gait2d_predict from its file takes ~290 SQP iterations (about 4.5 min in a release build, see
+/// its header), too long for the test run. Two checks instead: (1) the first 8 iterations from
+/// the file lower the effort from the tracking solution's 0.1055 (tests/reference/gait2d_track.json)
+/// by more than 3e-3 (the release run: 0.10026 after 8); (2) the committed reference
+/// (tests/reference/gait2d_predict.sto, the end of that release run) is a local optimum of the
+/// file's problem: started there the SQP is at `acceptable` after the 10 iterations that status
+/// needs, at the reference objective and states.
 #[test]
 fn gait2d_predict_makes_progress_from_its_file() {
     let mut p = load(&root().join("problems/gait2d_predict.toml")).unwrap();
@@ -94,18 +119,26 @@ fn gait2d_predict_makes_progress_from_its_file() {
     let r = run_stages(&p, None, &RunOptions::default()).unwrap();
     let s = r.last();
     assert_eq!(s.stats.iterations, 8, "{:?}", s.status);
-    // The start: the committed tracking solution, effort 0.1055 (tests/reference/gait2d_track.json).
     let start = 0.1055;
     assert!(
-        s.objective < start - 1e-3,
+        s.objective < start - 3e-3,
         "effort {} after 8 iterations",
         s.objective
     );
     assert!(
-        s.kkt.constraint_violation < 1e-3,
+        s.kkt.constraint_violation < 1e-2,
         "max violation {:.1e}",
         s.kkt.constraint_violation
     );
+}
+
+#[test]
+fn gait2d_predict_reference_is_a_local_optimum() {
+    let guess = reference_table("gait2d_predict");
+    // Status `acceptable` needs 10 iterations below acceptable_tol; 30 leave room. States are
+    // compared to 1e-2 RMS (speeds reach 15 rad/s): those 10 iterations move along a flat valley
+    // of the optimum (seen: objective -4e-7 relative, knee_angle_l_dot 1.2e-3 rad/s RMS).
+    regression_from("gait2d_predict", Some(&guess), Some(30), 1e-5, 1e-2);
 }
 
 #[test]

@@ -73,8 +73,9 @@ struct Work {
     sc: Vec<f64>,
     s_bfgs: Vec<f64>,
     /// Per-variable weight of the step damping, `1 / clamp(xu - xl, 1, 1e3)^2` (1 for
-    /// unbounded variables): damps in a norm scaled by each variable's range, so that a
-    /// velocity with range 30 rad/s is not held to the step of an activation with range 1.
+    /// unbounded variables) divided by its largest value: damps in a norm scaled by each
+    /// variable's range, so that a velocity with range 30 rad/s is not held to the step of an
+    /// activation with range 1.
     dscale: Vec<f64>,
 }
 
@@ -392,7 +393,7 @@ impl<N: Nlp> SqpSolver<N> {
         });
         let bfgs = (strategy == Strategy::Bfgs).then(|| DampedBfgs::new(n));
 
-        let dscale: Vec<f64> = xl
+        let mut dscale: Vec<f64> = xl
             .iter()
             .zip(&xu)
             .map(|(&l, &u)| {
@@ -404,6 +405,10 @@ impl<N: Nlp> SqpSolver<N> {
                 }
             })
             .collect();
+        let dmax = dscale.iter().fold(0.0f64, |m, &v| m.max(v));
+        if dmax > 0.0 {
+            dscale.iter_mut().for_each(|v| *v /= dmax);
+        }
         let raw = BoundInfo { xl, xu, cl, cu };
         let layout = QpLayout::new(&jp, &raw, false);
         let elastic_layout = QpLayout::new(&jp, &raw, true);
@@ -1187,8 +1192,15 @@ impl<N: Nlp> SqpSolver<N> {
             }
             // Multipliers from the QP may already certify optimality at x.
             let kkt_qp = self.kkt(true);
-            // |grad L(x, QP multipliers)| = |(P + delta I) d|: the force behind the step.
-            let force = inf_norm(&self.w.gl);
+            // |grad f + J' lambda| at the QP multipliers: the force behind the step. The bound
+            // multipliers are left out: they are what stops a step at a bound, which a damped
+            // step need not reach.
+            let force = self
+                .w
+                .gl
+                .iter()
+                .zip(&self.w.zx_qp)
+                .fold(0.0f64, |m, (gl, z)| m.max((gl - z).abs()));
             if kkt_qp.overall <= s.tol && kkt_qp.constraint_violation <= s.constr_viol_tol {
                 self.w.lam.copy_from_slice(&self.w.lam_qp);
                 self.w.zx.copy_from_slice(&self.w.zx_qp);
@@ -1349,7 +1361,7 @@ impl<N: Nlp> SqpSolver<N> {
                 // the merit change (ratio = actual / predicted decrease, the model without its
                 // damping term). A step the line search cut to <= 1/8 means the model was
                 // trusted too far: the first time, size the damping so that a step along a
-                // direction without model curvature (|D d| ~ force / damping) has the accepted
+                // direction without model curvature (|d| ~ force / damping) has the accepted
                 // length; afterwards multiply it by nu, which doubles per consecutive cut (at
                 // the maximum already: restart undamped). A full step (or an accepted
                 // second-order correction) relaxes it by 3 when the model was good
@@ -1371,13 +1383,7 @@ impl<N: Nlp> SqpSolver<N> {
                     damping = if damping >= s.damping_max {
                         0.0
                     } else if damping == 0.0 {
-                        let dw = self
-                            .w
-                            .d
-                            .iter()
-                            .zip(&self.w.dscale)
-                            .fold(0.0f64, |m, (d, s)| m.max((d * s).abs()));
-                        (force / (alpha * dw)).clamp(s.damping_min, s.damping_max)
+                        (force / (alpha * dnorm)).clamp(s.damping_min, s.damping_max)
                     } else {
                         (damping * nu).clamp(s.damping_min, s.damping_max)
                     };
@@ -1396,8 +1402,16 @@ impl<N: Nlp> SqpSolver<N> {
             }
             last.step_length = alpha;
             last.second_order_correction = used_soc;
-            // Accept: x <- xt, multipliers move by alpha.
-            let a = if used_soc { 1.0 } else { alpha };
+            // Accept: x <- xt, multipliers move by alpha. Exception: without starting
+            // multipliers the zeros they start from are no estimate at all, so the first QP's
+            // multipliers are taken whole. Otherwise a start at a solution (a `--guess` from a
+            // previous solve: primal values only) keeps a Hessian without constraint curvature,
+            // whose flat QP steps the line search cuts to nothing, and never sees its KKT error.
+            let a = if used_soc || (iter == 1 && multipliers.is_none()) {
+                1.0
+            } else {
+                alpha
+            };
             for i in 0..m {
                 self.w.lam[i] += a * (self.w.lam_qp[i] - self.w.lam[i]);
             }
