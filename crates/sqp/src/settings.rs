@@ -113,9 +113,9 @@ pub struct SqpSettings {
     /// Try a second-order correction when the full step is rejected (Maratos effect).
     pub second_order_correction: bool,
     /// Adaptive step damping (a Levenberg-Marquardt-like trust region): `damping * D` is added to
-    /// the QP Hessian, `D` the diagonal `1 / clamp(xu - xl, 1, 1e3)^2` (1 where unbounded), so
-    /// the damping acts in a norm scaled by the variables' ranges. After a step the line search
-    /// cut to `alpha <= 1/8` it is sized so that a step along a direction without model curvature
+    /// the QP Hessian, `D` the diagonal `1 / clamp(xu - xl, 1, 1e3)^2` (1 where unbounded)
+    /// divided by its largest entry, so the damping acts in a norm scaled by the variables'
+    /// ranges. After a step the line search cut to `alpha <= 1/8` it is sized so that a step along a direction without model curvature
     /// has the accepted length (then multiplied by `nu`, doubling per consecutive cut); after a
     /// full step it follows the ratio of actual to predicted merit decrease (/3 above 3/4, x2
     /// below 1/4, kept between). For convexified models that are poor far from the solution,
