@@ -1066,7 +1066,8 @@ impl<N: Nlp> SqpSolver<N> {
         let mut acceptable_count = 0usize;
         let mut acceptable_ref = f64::INFINITY;
         let mut delta_bumped = false;
-        // Step damping (see `SqpSettings::step_damping`), added to delta in the QP only.
+        // Step damping (see `SqpSettings::step_damping`): `damping * D` added to P in the QP
+        // only; `nu` is its growth factor over consecutive short steps.
         let mut damping = 0.0f64;
         let mut nu = 2.0f64;
         let mut ls_failures = 0usize;
