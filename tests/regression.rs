@@ -6,7 +6,7 @@
 mod common;
 use common::root;
 
-use hilltop::problem::load;
+use hilltop::problem::{Problem, load};
 use hilltop::solve::{RunOptions, run_stages};
 use hilltop::sto::{DataTable, parse_table, read_trajectory, write_trajectory};
 use hilltop_sqp::SqpStatus;
@@ -22,23 +22,29 @@ fn reference_objective(name: &str) -> f64 {
         .expect("summary.json has an objective")
 }
 
-/// Solves `problems/<name>.toml` (from `guess` if given, else from the file's own guess) and
-/// compares with the reference: objective to `obj_tol` relative, every state's RMS difference
-/// over the nodes below `rms_tol` (states are O(1): radians, rad/s, activations, normalized
-/// fiber lengths). Returns the SQP iterations.
-fn regression_from(
-    name: &str,
-    guess: Option<&DataTable>,
-    max_iter: Option<usize>,
-    obj_tol: f64,
-    rms_tol: f64,
-) -> usize {
+/// `problems/<name>.toml`, with every stage's iteration limit set to `max_iter` if given.
+fn problem(name: &str, max_iter: Option<usize>) -> Problem {
     let mut p = load(&root().join(format!("problems/{name}.toml"))).unwrap();
     if let Some(it) = max_iter {
         for st in &mut p.stages {
             st.settings.max_iter = it;
         }
     }
+    p
+}
+
+/// Solves `problems/<name>.toml` (from `guess` if given, else from the file's own guess) and
+/// compares with the reference: objective to `obj_tol` relative, every state's RMS difference
+/// over the nodes below `rms_tol` (states are O(1): radians, rad/s, activations, normalized
+/// fiber lengths).
+fn regression_from(
+    name: &str,
+    guess: Option<&DataTable>,
+    max_iter: Option<usize>,
+    obj_tol: f64,
+    rms_tol: f64,
+) {
+    let p = problem(name, max_iter);
     let r = run_stages(&p, guess, &RunOptions::default()).unwrap();
     let s = r.last();
     assert!(
@@ -68,7 +74,6 @@ fn regression_from(
         let rms = (sq / ours.states.len() as f64).sqrt();
         assert!(rms < rms_tol, "{name} {state}: RMS difference {rms:.2e}");
     }
-    s.stats.iterations
 }
 
 /// `tests/reference/<name>.sto` as a table.
@@ -103,7 +108,7 @@ fn gait2d_track_matches_its_reference() {
     regression("gait2d_track", 1e-5, 1e-3);
 }
 
-/// gait2d_predict from its file takes ~290 SQP iterations (about 4.5 min in a release build, see
+/// gait2d_predict from its file takes 305 SQP iterations (about 4 min in a release build, see
 /// its header), too long for the test run. Two checks instead: (1) the first 8 iterations from
 /// the file lower the effort from the tracking solution's 0.1055 (tests/reference/gait2d_track.json)
 /// by more than 3e-3 (the release run: 0.10026 after 8); (2) the committed reference
@@ -112,10 +117,7 @@ fn gait2d_track_matches_its_reference() {
 /// needs, at the reference objective and states.
 #[test]
 fn gait2d_predict_makes_progress_from_its_file() {
-    let mut p = load(&root().join("problems/gait2d_predict.toml")).unwrap();
-    for st in &mut p.stages {
-        st.settings.max_iter = 8;
-    }
+    let p = problem("gait2d_predict", Some(8));
     let r = run_stages(&p, None, &RunOptions::default()).unwrap();
     let s = r.last();
     assert_eq!(s.stats.iterations, 8, "{:?}", s.status);

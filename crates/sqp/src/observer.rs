@@ -26,7 +26,8 @@ pub struct IterationInfo {
     pub penalty: f64,
     /// Interior-point iterations of the QP(s) of the step that led here.
     pub qp_iterations: usize,
-    /// Hessian regularization `delta` used for that step.
+    /// Hessian regularization `delta` plus the step damping (weight `D <= 1` per variable, see
+    /// `SqpSettings::step_damping`) used for that step.
     pub regularization: f64,
     /// That step came from the elastic QP.
     pub elastic: bool,

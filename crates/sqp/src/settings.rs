@@ -115,14 +115,16 @@ pub struct SqpSettings {
     /// Adaptive step damping (a Levenberg-Marquardt-like trust region): `damping * D` is added to
     /// the QP Hessian, `D` the diagonal `1 / clamp(xu - xl, 1, 1e3)^2` (1 where unbounded)
     /// divided by its largest entry, so the damping acts in a norm scaled by the variables'
-    /// ranges. After a step the line search cut to `alpha <= 1/8` it is sized so that a step along a direction without model curvature
-    /// has the accepted length (then multiplied by `nu`, doubling per consecutive cut); after a
-    /// full step it follows the ratio of actual to predicted merit decrease (/3 above 3/4, x2
-    /// below 1/4, kept between). For convexified models that are poor far from the solution,
-    /// e.g. effort-only goals with constraint curvature the clipping removes. Off by default: it
-    /// changes the path of problems whose short steps are harmless.
+    /// ranges. After a step the line search cut to `alpha <= 1/8` it is sized so that a step
+    /// along a direction without model curvature has the accepted length (later cuts multiply it
+    /// by `nu`, which doubles per consecutive cut); after a full step it follows the ratio of
+    /// actual to predicted merit decrease (/3 above 3/4, x2 below 1/4, kept between); a failed
+    /// line search multiplies it by 1000. For convexified models that are poor far from the
+    /// solution, e.g. effort-only goals with constraint curvature the clipping removes. Off by
+    /// default: it changes the path of problems whose short steps are harmless.
     pub step_damping: bool,
-    /// First damping (scaled problem) after a short step; below it the damping drops to zero.
+    /// Smallest nonzero damping (scaled problem): the floor of its first sizing; a damping
+    /// relaxed below it drops to zero.
     pub damping_min: f64,
     /// Largest damping; a short step taken at it resets the damping to zero.
     pub damping_max: f64,

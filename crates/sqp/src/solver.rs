@@ -1193,15 +1193,18 @@ impl<N: Nlp> SqpSolver<N> {
             }
             // Multipliers from the QP may already certify optimality at x.
             let kkt_qp = self.kkt(true);
-            // |grad f + J' lambda| at the QP multipliers: the force behind the step. The bound
-            // multipliers are left out: they are what stops a step at a bound, which a damped
-            // step need not reach.
-            let force = self
-                .w
-                .gl
-                .iter()
-                .zip(&self.w.zx_qp)
-                .fold(0.0f64, |m, (gl, z)| m.max((gl - z).abs()));
+            // For the step damping: |grad f + J' lambda| at the QP multipliers, the force behind
+            // the step. The bound multipliers are left out: they are what stops a step at a
+            // bound, which a damped step need not reach.
+            let force = if s.step_damping {
+                self.w
+                    .gl
+                    .iter()
+                    .zip(&self.w.zx_qp)
+                    .fold(0.0f64, |m, (gl, z)| m.max((gl - z).abs()))
+            } else {
+                0.0
+            };
             if kkt_qp.overall <= s.tol && kkt_qp.constraint_violation <= s.constr_viol_tol {
                 self.w.lam.copy_from_slice(&self.w.lam_qp);
                 self.w.zx.copy_from_slice(&self.w.zx_qp);
@@ -1357,6 +1360,8 @@ impl<N: Nlp> SqpSolver<N> {
                 continue;
             };
             ls_failures = 0;
+            // Fraction of d taken (an accepted second-order correction counts as a full step).
+            let taken = if used_soc { 1.0 } else { alpha };
             if s.step_damping {
                 // Trust-region-like update of the damping from how well the QP model predicted
                 // the merit change (ratio = actual / predicted decrease, the model without its
@@ -1377,8 +1382,7 @@ impl<N: Nlp> SqpSolver<N> {
                     .map(|(d, s)| d * d * s)
                     .sum();
                 let dpd_model = step.dpd - damping * dd - step.delta * dot(&self.w.d, &self.w.d);
-                let a = if used_soc { 1.0 } else { alpha };
-                let pred = -a * ddir - 0.5 * a * a * dpd_model;
+                let pred = -taken * ddir - 0.5 * taken * taken * dpd_model;
                 let ratio = (phi0 - phi_acc) / pred;
                 if alpha <= 0.125 && !used_soc && !noise {
                     damping = if damping >= s.damping_max {
@@ -1408,10 +1412,10 @@ impl<N: Nlp> SqpSolver<N> {
             // multipliers are taken whole. Otherwise a start at a solution (a `--guess` from a
             // previous solve: primal values only) keeps a Hessian without constraint curvature,
             // whose flat QP steps the line search cuts to nothing, and never sees its KKT error.
-            let a = if used_soc || (iter == 1 && multipliers.is_none()) {
+            let a = if iter == 1 && multipliers.is_none() {
                 1.0
             } else {
-                alpha
+                taken
             };
             for i in 0..m {
                 self.w.lam[i] += a * (self.w.lam_qp[i] - self.w.lam[i]);
