@@ -3,7 +3,9 @@
 //! into evaluation (NLP callbacks: values, Jacobians, Hessians) / QP (Clarabel) / other (the
 //! SQP's own work), medians of the three runs. `cargo bench -p hilltop --bench examples`
 //! (`-- <name> [<name> ...]` to run only problems whose file name contains one of them;
-//! `benches/examples_notes.md` is appended to the output).
+//! `benches/examples_notes.md` is appended to the output). IPOPT on the same NLPs (columns, the
+//! variants table, gait2d_predict at N = 50: `-- gait2d_predict_n50`) is in
+//! `support/ipopt_columns.rs`; without IPOPT those parts say they were skipped.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -11,6 +13,10 @@ use std::time::Instant;
 
 use hilltop::problem::load;
 use hilltop::solve::{RunOptions, run_stages, status_name};
+
+#[path = "support/ipopt_columns.rs"]
+mod ipopt_columns;
+use ipopt_columns::IpoptColumns;
 
 const RUNS: usize = 3;
 
@@ -32,6 +38,7 @@ fn main() {
         .collect();
     all.sort();
     let mut notes = String::new();
+    let ipopt = IpoptColumns::new();
     let (files, skipped): (Vec<_>, Vec<_>) = all.into_iter().partition(|p| {
         let n = p.file_name().unwrap().to_string_lossy().into_owned();
         filters.is_empty() || filters.iter().any(|f| n.contains(f.as_str()))
@@ -58,6 +65,7 @@ fn main() {
         let (mut ev, mut qp, mut other, mut setup) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut last = None;
+        let mut ipopt_runs = Vec::new();
         for run in 0..RUNS {
             let t0 = Instant::now();
             let r = match run_stages(&p, None, &RunOptions::default()) {
@@ -88,6 +96,18 @@ fn main() {
                 status_name(&r.last().status),
                 wall[wall.len() - 1]
             );
+            if let Some(i) = ipopt.run(&p) {
+                match &i {
+                    Ok(i) => eprintln!(
+                        "{name} run {}: IPOPT {} in {:.3} s",
+                        run + 1,
+                        i.status,
+                        i.wall
+                    ),
+                    Err(e) => eprintln!("{name} run {}: IPOPT failed to run: {e}", run + 1),
+                }
+                ipopt_runs.push(i);
+            }
             last = Some(r);
         }
         let Some(r) = last else { continue };
@@ -97,9 +117,10 @@ fn main() {
         } else {
             String::new()
         };
+        let ipopt_cells = ipopt.cells(&ipopt_runs, median(wall.clone()));
         let _ = writeln!(
             table,
-            "| {name} | {} N = {}{stages} | {} | {} | {} | {} | {} | {} | {} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} N = {}{stages} | {} | {} | {} | {} | {} | {} | {} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{ipopt_cells}",
             s.transcription.scheme.name(),
             s.transcription.intervals,
             s.sizes.variables,
@@ -132,15 +153,20 @@ fn main() {
          (transcription patterns and start point), evaluation (NLP callbacks), QP (Clarabel), \
          other (SQP linear algebra, line search, scaling).\n"
     );
+    let _ = writeln!(md, "{}", ipopt.preamble());
+    let (ipopt_header, ipopt_rule) = ipopt.header();
     let _ = writeln!(
         md,
-        "| problem | mesh | variables | constraints | Jacobian nnz | Hessian nnz | SQP it | QP it | status | objective | wall [s] | setup [s] | evaluation [s] | QP [s] | other [s] |"
+        "| problem | mesh | variables | constraints | Jacobian nnz | Hessian nnz | SQP it | QP it | status | objective | wall [s] | setup [s] | evaluation [s] | QP [s] | other [s] |{ipopt_header}"
     );
     let _ = writeln!(
         md,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{ipopt_rule}"
     );
     md.push_str(&table);
+    if let Some(v) = ipopt_columns::variants(&ipopt, root, &filters, RUNS) {
+        md.push_str(&v);
+    }
     if !notes.is_empty() {
         let _ = writeln!(md, "\nNot benchmarked:\n\n{notes}");
     }
