@@ -164,12 +164,11 @@ fn main() {
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{ipopt_rule}"
     );
     md.push_str(&table);
-    if let Some(v) = ipopt_columns::variants(&ipopt, root, &filters, RUNS) {
-        md.push_str(&v);
-    }
+    let variants = ipopt_columns::variants(&ipopt, root, &filters, RUNS, &mut notes);
     if !notes.is_empty() {
         let _ = writeln!(md, "\nNot benchmarked:\n\n{notes}");
     }
+    md.push_str(&variants);
     // Hand-written remarks (measurements outside this harness), kept across regenerations.
     if let Ok(extra) = std::fs::read_to_string(root.join("benches/examples_notes.md")) {
         md.push('\n');

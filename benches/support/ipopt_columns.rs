@@ -285,22 +285,36 @@ fn with_stage(mut p: Problem, scheme: Scheme, intervals: usize) -> Problem {
     p
 }
 
-/// The variants section (markdown), or `None` when no variant is selected by `filters`
-/// (substrings of `variants_pendulum`, `variants_hanging_mass`, `gait2d_predict_n50`).
+/// The variants section (markdown; empty when none is selected). Variants are selected by
+/// `filters` as the examples are (substrings of `variants_hanging_mass`, `variants_pendulum`,
+/// `gait2d_predict_n50`); those not selected are listed in `notes`.
 pub fn variants(
     cols: &IpoptColumns,
     root: &Path,
     filters: &[String],
     runs: usize,
-) -> Option<String> {
+    notes: &mut String,
+) -> String {
     let mut md = String::new();
+    for v in [
+        "variants_hanging_mass",
+        "variants_pendulum",
+        "gait2d_predict_n50",
+    ] {
+        if !selected(filters, v) {
+            let _ = writeln!(
+                notes,
+                "- `{v}`: not selected on this run (filters {filters:?})"
+            );
+        }
+    }
     let problems: Vec<&str> = ["hanging_mass", "pendulum"]
         .into_iter()
         .filter(|n| selected(filters, &format!("variants_{n}")))
         .collect();
     let gait = selected(filters, "gait2d_predict_n50");
     if problems.is_empty() && !gait {
-        return None;
+        return md;
     }
     let _ = writeln!(
         md,
@@ -400,5 +414,5 @@ pub fn variants(
             }
         }
     }
-    Some(md)
+    md
 }
