@@ -42,7 +42,7 @@ mod ffi;
 mod settings;
 mod solve;
 
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 use std::time::Duration;
 
 pub use settings::{IpoptSettings, SettingsError};
@@ -356,7 +356,6 @@ impl IpoptSolution {
 pub struct Ipopt {
     api: ffi::Api,
     library: String,
-    lock: Mutex<()>,
 }
 
 impl std::fmt::Debug for Ipopt {
@@ -374,7 +373,6 @@ impl Ipopt {
         Ok(Ipopt {
             api: ffi::Api::load(library)?,
             library: library.to_string(),
-            lock: Mutex::new(()),
         })
     }
 

@@ -3,6 +3,7 @@
 use std::any::Any;
 use std::ffi::{CString, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use hilltop_sqp::{CscPattern, Nlp};
@@ -12,6 +13,10 @@ use crate::{
     CallStats, EvalStats, Ipopt, IpoptError, IpoptSettings, IpoptSolution, IpoptStatus,
     IterationInfo,
 };
+
+/// Serializes solves process-wide (every `Ipopt` of the same library shares IPOPT's and MUMPS's
+/// static state).
+static SOLVE_LOCK: Mutex<()> = Mutex::new(());
 
 /// Hilltop bounds at or beyond this magnitude are infinite.
 const HILLTOP_INFINITY: f64 = 1e20;
@@ -507,7 +512,7 @@ impl Ipopt {
         // Upper (i <= j) CSC -> IPOPT's lower triangle: swap row and column.
         let (hess_cols, hess_rows) = triplets(&hess);
 
-        let _serial = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let _serial = SOLVE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         // SAFETY: the bound arrays have lengths n and m as declared (IPOPT copies them); the
         // callbacks are the functions of this module for this `N`, matching the header's types.
         let problem = unsafe {
