@@ -9,52 +9,58 @@
 //! first and second derivatives whose CSC patterns are asked for once.
 //!
 //! ## The algorithm
-//! Sequential quadratic programming with an l1 exact-penalty merit function:
-//! 1. **QP subproblem** at `x_k`: `min g'd + 1/2 d'Pd` subject to the linearized constraints
-//!    `c_L <= c + J d <= c_U` and the bounds `x_L - x <= d <= x_U - x`, solved by Clarabel
-//!    (ZeroCone rows for equalities and fixed variables, NonnegativeCone rows for every finite
-//!    inequality side and bound). One Clarabel solver is built with the fixed patterns
-//!    (explicit zeros kept; presolve and zero-dropping off; chordal decomposition only exists
-//!    for PSD cones and is not compiled in) and refilled every iteration with
-//!    `update_P/A/q/b`. Bounds enter as bounds on the step, so **every iterate satisfies the
-//!    variable bounds** (trial points are also projected onto them).
-//! 2. **Positive semidefinite P** ([`HessianStrategy`]): exact Hessian with block-wise eigenvalue
-//!    clipping (when [`Nlp::hessian_blocks`] is given), exact Hessian plus an adaptive `delta I`
-//!    (raised when the QP fails or the step fails the curvature test `d'Pd >= kappa d'd`,
-//!    with a Gershgorin shift as a last resort; lowered by `regularization_decrease` each
-//!    iteration), Gauss-Newton, or a dense damped (Powell) BFGS.
-//!    **Default (`Auto`)**: block convexification when the NLP provides blocks, else exact
-//!    with adaptive regularization. Blocks are PSD by construction at a cost of
-//!    `sum k^3` per iteration and never need a QP re-solve; collocation NLPs naturally come as
-//!    small blocks. Without blocks the exact Hessian keeps Newton-like local convergence when
-//!    the QP is convex on its own and costs extra QP solves only where it is not.
-//! 3. **Elastic mode**: if Clarabel reports the QP primal infeasible (inconsistent
-//!    linearization), the solver switches to an l1-relaxed QP with slacks on every linearized
-//!    constraint, weighted by the penalty `mu` (always feasible; it minimizes the merit
-//!    model). `mu` is raised until the linearized violation drops by a tenth; if even the
-//!    largest penalty cannot reduce it, the status is `LocallyInfeasible`. Once the
-//!    linearization is consistent the regular QP is used again.
-//! 4. **Globalization**: backtracking Armijo line search on `phi = f + mu * ||viol(c)||_1`
-//!    (scaled problem) with the penalty update `mu >= max(||lambda_QP||_inf,
-//!    (g'd + d'Pd/2) / ((1 - 0.1) (theta - theta_lin)))` (Nocedal & Wright, eq. 18.36); one
-//!    second-order correction (a QP with `b` shifted by `c(x+d) - c(x) - J d`) when the full step
-//!    is rejected, against the Maratos effect; NaN/Inf or an [`EvalError`] at a trial point
-//!    counts as an infinite merit (backtrack). After a failed line search the regularization
-//!    is raised (or BFGS reset) and the iteration repeated.
-//! 5. **Termination** on the scaled KKT error (IPOPT-style): with
+//! Sequential quadratic programming with a filter line search; each part of an iteration is
+//! a module:
+//! 1. **QP Hessian** ([`HessianStrategy`], `hessian.rs`). Default: the exact Lagrangian
+//!    Hessian `H` made convex by the augmented-Lagrangian term of the equality rows,
+//!    `P = H + rho J_E'W J_E` (`W` normalizes the rows): on the QP's feasible set the term
+//!    `rho/2 ||c_E - t_E + J_E d||^2` vanishes, so the step is the exact-Hessian SQP step
+//!    whenever `H` is positive definite on the null space of `J_E` (second-order
+//!    sufficiency). The smallest working `rho` is found by sparse Cholesky tests (faer);
+//!    where none works, a shift on the predicted bound-active variables only (exact while they
+//!    stay at their bounds), then the block-clipped Hessian (NLPs with
+//!    [`Nlp::hessian_blocks`]) or a uniform shift `delta I` (IPOPT's rules). NLPs with blocks
+//!    use the block-clipped Hessian until the KKT error reaches
+//!    [`SqpSettings::exact_hessian_tol`]: far from a solution the exact model's nearly flat
+//!    directions give long, poor steps. Gauss-Newton and dense damped BFGS are options.
+//! 2. **QP step** (`step.rs`): `min g'd + 1/2 d'Pd` subject to the linearized constraints
+//!    `c_L <= c + J d <= c_U` and the bounds `x_L - x <= d <= x_U - x`. First by an active-set
+//!    solve on the face the last QP predicted (primal-dual active-set passes, one sparse LDL'
+//!    each, accepted only when every optimality condition of the QP holds), else by Clarabel
+//!    (ZeroCone rows for equalities and fixed variables, NonnegativeCone rows for finite
+//!    inequality sides and bounds; one solver built with the fixed patterns and refilled with
+//!    `update_P/A/q/b`; tolerance tied to the KKT error). Bounds enter as bounds on the step,
+//!    so **every iterate satisfies the variable bounds**.
+//! 3. **Inconsistent linearization**: when Clarabel reports the QP primal infeasible, the
+//!    feasibility QP `min 1/2 ||r||^2 + zeta/2 d'Dd` s.t. `c + J d - r` within the row bounds
+//!    (a Levenberg-Marquardt step with Marquardt scaling, always feasible) gives the step; if
+//!    it cannot reduce the linearized violation much, the QP with its targets moved to what it
+//!    attains is solved instead (it lets the objective move the iterate). Such steps must
+//!    reduce the violation; the multipliers are then re-estimated by least squares. The next
+//!    iteration tries the regular QP again (so the solver leaves this mode as soon as the
+//!    linearization is consistent).
+//! 4. **Globalization** (`linesearch.rs`, `filter.rs`): the line-search filter method of
+//!    Waechter & Biegler (2006) on the pair (l1 violation, objective) of the scaled problem,
+//!    with up to `max_soc` second-order corrections against the Maratos effect (cheap on the
+//!    active-set path). NaN/Inf or an [`EvalError`] at a trial point is a rejection.
+//! 5. **Restoration** (`restoration.rs`): below the filter's smallest step, Levenberg-Marquardt
+//!    steps on `1/2 ||viol(c)||^2` with the bounds kept, until the filter accepts the point;
+//!    if no step can reduce the violation, the status is `LocallyInfeasible`.
+//! 6. **Termination** (`termination.rs`) on the scaled KKT error (IPOPT-style): with
 //!    `s_d = max(100, (||lambda||_1 + ||z||_1)/(n+m)) / 100`,
 //!    primal `= max_i viol_i(c)`, dual `= ||grad f + J'lambda + z||_inf / s_d`,
 //!    complementarity `= max |multiplier * slack| / s_d`; converged when all three are below
 //!    `tol` (1e-6) and the unscaled violation is below `constr_viol_tol`. The QP multipliers
 //!    are also tried as estimates at `x_k`. `Acceptable` after `acceptable_iter` iterations at
 //!    `acceptable_tol`, or when the solve has to stop early at that level.
-//! 6. **Scaling** (optional, on by default): objective and each constraint are scaled so the
-//!    largest gradient entry at `x0` is at most 100 (IPOPT's gradient-based scaling).
+//! 7. **Scaling** (optional, on by default): objective and each constraint are scaled so the
+//!    largest gradient entry at `x0` is at most 100 (IPOPT's gradient-based scaling). Without
+//!    starting multipliers, the equality multipliers start at their least-squares estimate.
 //!
 //! ## Settings
 //! [`SqpSettings`] (`Default`, `serde(default)`, [`SqpSettings::validate`]): tolerances, limits,
-//! Hessian strategy, scaling, regularization, penalty, line search and Clarabel (`qp_max_iter`,
-//! `qp_tol`) parameters. Observers ([`SqpObserver`], e.g. [`IterationPrinter`]) see every
+//! Hessian strategy, scaling, convexification, line search and QP (`qp_max_iter`, `qp_tol`,
+//! `qp_adaptive_tol`, `qp_active_set`, `qp_linear_solver`) parameters. Observers ([`SqpObserver`], e.g. [`IterationPrinter`]) see every
 //! iteration and can stop the solve; [`SqpSolver::set_cancel_flag`] takes an
 //! `Arc<AtomicBool>` (Ctrl-C).
 //!
@@ -62,7 +68,8 @@
 //! [`SqpStatus`]: `Converged`, `Acceptable`, `IterationLimit`, `TimeLimit`,
 //! `LocallyInfeasible`, `QpFailure(clarabel status)`, `NumericalError`, `LineSearchFailure`,
 //! `UserStop`. Every solution carries [`SqpStats`] (iterations, QP and interior-point
-//! iterations, factorizations, evaluation counts, time in callbacks / Clarabel / the rest) and
+//! iterations, active-set solves, Cholesky tests, restorations, evaluation counts, time in
+//! callbacks / QP solves / the rest) and
 //! [`Diagnostics`] (most violated constraints by [`Nlp::constraint_name`], last QP status, a
 //! message).
 //!
@@ -116,13 +123,19 @@
 // as failure.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+mod filter;
 mod hessian;
+mod linesearch;
 pub mod nlp;
 mod observer;
 mod qp;
+mod restoration;
 mod settings;
 mod solution;
 mod solver;
+mod sparse;
+mod step;
+mod termination;
 
 pub use hessian::{convexify_block, jacobi_eigen};
 pub use nlp::{CscPattern, EvalError, HessianBlock, Nlp};

@@ -4,9 +4,9 @@ use std::io::Write;
 use std::ops::ControlFlow;
 
 /// What the solver reports at the start of every iteration (iteration 0 is the starting point).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct IterationInfo {
-    /// Iteration number (0 = starting point).
+    /// Iteration number (0 = starting point; restoration iterations count).
     pub iteration: usize,
     /// Unscaled objective f(x).
     pub objective: f64,
@@ -22,15 +22,22 @@ pub struct IterationInfo {
     pub step_length: f64,
     /// Max-norm of that step.
     pub step_norm: f64,
-    /// l1 penalty parameter of the merit function (scaled problem).
-    pub penalty: f64,
-    /// Interior-point iterations of the QP(s) of the step that led here.
+    /// Interior-point iterations of the QP(s) of the step that led here (0: active-set solve).
     pub qp_iterations: usize,
-    /// Hessian regularization `delta` plus the step damping (weight `D <= 1` per variable, see
-    /// `SqpSettings::step_damping`) used for that step.
+    /// Hessian shift `delta` of that step's QP (restoration: its damping `zeta`, relative).
     pub regularization: f64,
-    /// That step came from the elastic QP.
-    pub elastic: bool,
+    /// Augmentation weight `rho` of that step's QP (`P = H + rho J_E'J_E + delta I`).
+    pub augmentation: f64,
+    /// That step was a feasibility restoration step.
+    pub restoration: bool,
+    /// That step's QP was inconsistent and solved relaxed (targets moved to what the
+    /// feasibility QP attains).
+    pub relaxed: bool,
+    /// That step's QP was solved on the predicted active set (no Clarabel call).
+    pub active_set: bool,
+    /// That step's QP Hessian was the block-clipped one (the exact Hessian is not positive
+    /// definite on the null space of the constraints there).
+    pub clipped: bool,
     /// That step was a second-order correction.
     pub second_order_correction: bool,
     /// Seconds since the solve started.
@@ -53,8 +60,9 @@ impl<F: FnMut(&IterationInfo) -> ControlFlow<()>> SqpObserver for F {
 /// Prints the iteration table (one line per iteration, header every 20 lines).
 ///
 /// Columns: iteration, objective, constraint violation (unscaled), stationarity, complementarity,
-/// step max-norm, step length, penalty, QP iterations, regularization, flags (`e` elastic QP, `s` second-order
-/// correction).
+/// step max-norm, step length, QP (Clarabel) iterations, augmentation `rho`, shift `delta`, flags
+/// (`r` restoration step, `x` relaxed QP, `c` block-clipped Hessian, `a` active-set QP solve,
+/// `s` second-order correction).
 pub struct IterationPrinter<W: Write> {
     out: W,
     lines: usize,
@@ -85,7 +93,7 @@ impl<W: Write> SqpObserver for IterationPrinter<W> {
         if self.lines.is_multiple_of(20) {
             let _ = writeln!(
                 self.out,
-                "{:>5} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>5} {:>8} fl",
+                "{:>5} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>5} {:>8} {:>8} fl",
                 "iter",
                 "objective",
                 "inf_pr",
@@ -93,20 +101,23 @@ impl<W: Write> SqpObserver for IterationPrinter<W> {
                 "compl",
                 "||d||",
                 "alpha",
-                "penalty",
                 "qp_it",
-                "reg",
+                "rho",
+                "delta",
             );
         }
         self.lines += 1;
         let flags = format!(
-            "{}{}",
-            if i.elastic { "e" } else { "" },
+            "{}{}{}{}{}",
+            if i.restoration { "r" } else { "" },
+            if i.relaxed { "x" } else { "" },
+            if i.clipped { "c" } else { "" },
+            if i.active_set { "a" } else { "" },
             if i.second_order_correction { "s" } else { "" }
         );
         let _ = writeln!(
             self.out,
-            "{:>5} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>5} {:>8.1e} {}",
+            "{:>5} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>5} {:>8.1e} {:>8.1e} {}",
             i.iteration,
             i.objective,
             i.constraint_violation,
@@ -114,8 +125,8 @@ impl<W: Write> SqpObserver for IterationPrinter<W> {
             i.complementarity,
             i.step_norm,
             i.step_length,
-            i.penalty,
             i.qp_iterations,
+            i.augmentation,
             i.regularization,
             flags
         );

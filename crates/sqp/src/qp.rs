@@ -10,9 +10,11 @@
 //! Lagrangian `f + lambda'c + z_x'x` are `+z` on rows `A = J` (upper bounds, equalities) and
 //! `-z` on rows `A = -J` (lower bounds).
 //!
-//! The elastic variant appends slack variables `e >= 0` to every linearized constraint row
-//! (two per equality), weighted by the penalty `rho` in the objective: it is always feasible and
-//! minimizes the l1 merit model (Sl1QP).
+//! The feasibility variant (Levenberg-Marquardt step of the restoration phase and the check of
+//! a reported infeasibility) appends one free residual `r_i` per constraint, in every QP row of
+//! that constraint: `c + J d - r` must satisfy the bounds, and the objective is
+//! `1/2 ||r||^2 + zeta/2 d' D d`. It is always feasible (r absorbs everything) and strictly
+//! convex.
 //!
 //! The Clarabel solver is built once with the fixed pattern (explicit zeros kept; presolve and
 //! zero-dropping off) and then refilled with `update_P/A/q/b`.
@@ -43,8 +45,6 @@ pub(crate) enum Row {
     XUp(usize),
     /// `d_j >= xL_j - x_j`.
     XLo(usize),
-    /// Elastic slack `e_k >= 0`.
-    Slack,
 }
 
 /// Where a value of `A` comes from.
@@ -59,7 +59,7 @@ enum Src {
 pub(crate) struct QpLayout {
     /// Step variables n.
     pub n: usize,
-    /// Elastic slacks (0 for the regular QP).
+    /// Residual columns (0 for the regular QP, m for the feasibility QP).
     pub n_slack: usize,
     /// Rows in order (ZeroCone rows first).
     pub rows: Vec<Row>,
@@ -92,8 +92,9 @@ impl BoundInfo {
 }
 
 impl QpLayout {
-    /// Builds the layout; `bounds` must use +-inf for absent bounds.
-    pub fn new(jac: &CscPattern, bounds: &BoundInfo, elastic: bool) -> Self {
+    /// Builds the layout; `bounds` must use +-inf for absent bounds. `feasibility` adds the
+    /// residual columns of the feasibility QP.
+    pub fn new(jac: &CscPattern, bounds: &BoundInfo, feasibility: bool) -> Self {
         let n = jac.ncols;
         let m = jac.nrows;
         let mut rows = Vec::new();
@@ -161,34 +162,15 @@ impl QpLayout {
             }
         }
         let mut n_slack = 0;
-        if elastic {
-            let n_constraint_rows = rows
-                .iter()
-                .filter(|r| matches!(r, Row::CEq(_) | Row::CUp(_) | Row::CLo(_)))
-                .count();
-            let mut slack_rows = Vec::new();
-            for r in 0..rows.len() {
-                let signs: &[f64] = match rows[r] {
-                    // c + Jd + p - q = cL  ->  A = [J, +1, -1]
-                    Row::CEq(_) => &[1.0, -1.0],
-                    // c + Jd - q <= cU  ->  A = [J, -1]
-                    Row::CUp(_) => &[-1.0],
-                    // -(c + Jd + p) <= -cL  ->  A = [-J, -1]
-                    Row::CLo(_) => &[-1.0],
-                    _ => &[],
-                };
-                for &s in signs {
-                    let col = n + n_slack;
-                    entries.push((col, r, Src::Const(s)));
-                    slack_rows.push(col);
-                    n_slack += 1;
+        if feasibility {
+            n_slack = m;
+            for (r, row) in rows.iter().enumerate() {
+                // Rows A = +J get -r, rows A = -J (lower bounds) get +r: c + J d - r in bounds.
+                match *row {
+                    Row::CEq(i) | Row::CUp(i) => entries.push((n + i, r, Src::Const(-1.0))),
+                    Row::CLo(i) => entries.push((n + i, r, Src::Const(1.0))),
+                    _ => {}
                 }
-            }
-            debug_assert!(n_slack >= n_constraint_rows);
-            for col in slack_rows {
-                let r = rows.len();
-                rows.push(Row::Slack);
-                entries.push((col, r, Src::Const(-1.0)));
             }
         }
         entries.sort_unstable_by_key(|e| (e.0, e.1));
@@ -245,7 +227,6 @@ impl QpLayout {
                 Row::XEq(j) => bd.xl[j] - x[j],
                 Row::XUp(j) => bd.xu[j] - x[j],
                 Row::XLo(j) => x[j] - bd.xl[j],
-                Row::Slack => 0.0,
             };
         }
     }
@@ -261,7 +242,6 @@ impl QpLayout {
                 Row::CLo(i) => lambda[i] -= z[r],
                 Row::XEq(j) | Row::XUp(j) => zx[j] += z[r],
                 Row::XLo(j) => zx[j] -= z[r],
-                Row::Slack => {}
             }
         }
     }
@@ -286,6 +266,7 @@ pub(crate) struct QpOutcome {
     /// Clarabel's primal and dual residuals (for accepting inexact solves).
     pub r_prim: f64,
     pub r_dual: f64,
+    /// A Clarabel solver was built (setup with symbolic factorization) for this solve.
     pub setup: bool,
 }
 
@@ -294,7 +275,8 @@ pub(crate) struct ClarabelQp {
     pub layout: QpLayout,
     p_colptr: Vec<usize>,
     p_rowval: Vec<usize>,
-    /// P values (upper triangle, length nnz(P)); the caller fills them.
+    /// P values (upper triangle, on the pattern given to [`ClarabelQp::new`]); the caller
+    /// fills them.
     pub p: Vec<f64>,
     /// q (length nvars); the caller fills it.
     pub q: Vec<f64>,
@@ -306,11 +288,13 @@ pub(crate) struct ClarabelQp {
     solver: Option<DefaultSolver<f64>>,
     /// Force a rebuild (fresh equilibration) at the next solve.
     pub rebuild: bool,
+    /// Tolerance of the next solve (applied with `update_settings`).
+    tol: f64,
 }
 
 impl ClarabelQp {
-    /// `p_pattern` is the upper-triangle pattern of the n x n Hessian block; slack columns get no
-    /// P entries.
+    /// `p_pattern` is the upper-triangle pattern of the whole `nvars x nvars` QP Hessian
+    /// (columns beyond its size get no entries).
     pub fn new(
         layout: QpLayout,
         p_pattern: &CscPattern,
@@ -321,18 +305,15 @@ impl ClarabelQp {
         let nv = layout.nvars();
         let mut p_colptr = p_pattern.colptr.clone();
         p_colptr.resize(nv + 1, p_pattern.nnz());
-        let settings = DefaultSettings::<f64> {
+        let mut settings = DefaultSettings::<f64> {
             verbose: false,
             presolve_enable: false,
             input_sparse_dropzeros: false,
             max_iter,
-            tol_gap_abs: tol,
-            tol_gap_rel: tol,
-            tol_feas: tol,
-            tol_ktratio: 1e-6_f64.max(tol),
             direct_solve_method: match linear_solver {
                 QpLinearSolver::Qdldl => "qdldl",
                 QpLinearSolver::Faer => "faer",
+                _ => "auto",
             }
             .to_string(),
             // faer otherwise uses rayon's global pool (all cores): single-threaded was as fast
@@ -340,6 +321,7 @@ impl ClarabelQp {
             max_threads: 1,
             ..DefaultSettings::default()
         };
+        set_tolerances(&mut settings, tol);
         let a = layout.a_init.clone();
         let nrows = layout.rows.len();
         Self {
@@ -353,7 +335,13 @@ impl ClarabelQp {
             settings,
             solver: None,
             rebuild: false,
+            tol,
         }
+    }
+
+    /// Sets the gap and feasibility tolerance of the following solves.
+    pub fn set_tol(&mut self, tol: f64) {
+        self.tol = tol;
     }
 
     fn build(&mut self) -> Result<(), String> {
@@ -372,6 +360,7 @@ impl ClarabelQp {
             self.layout.a_rowval.clone(),
             self.a.clone(),
         );
+        set_tolerances(&mut self.settings, self.tol);
         let solver = DefaultSolver::new(
             &p,
             &self.q,
@@ -396,6 +385,11 @@ impl ClarabelQp {
                 s.update_A(&self.a).map_err(|e| e.to_string())?;
                 s.update_q(&self.q).map_err(|e| e.to_string())?;
                 s.update_b(&self.b).map_err(|e| e.to_string())?;
+                if self.settings.tol_feas != self.tol {
+                    set_tolerances(&mut self.settings, self.tol);
+                    s.update_settings(self.settings.clone())
+                        .map_err(|e| e.to_string())?;
+                }
             }
             _ => {
                 self.build()?;
@@ -414,26 +408,7 @@ impl ClarabelQp {
         })
     }
 
-    /// Solves again after only `b` changed (second-order correction).
-    pub fn resolve_b(&mut self) -> Result<QpOutcome, String> {
-        match self.solver.as_mut() {
-            Some(s) if !self.rebuild => {
-                s.update_b(&self.b).map_err(|e| e.to_string())?;
-                s.solve();
-                let sol = &s.solution;
-                Ok(QpOutcome {
-                    status: sol.status,
-                    iterations: sol.iterations,
-                    r_prim: sol.r_prim,
-                    r_dual: sol.r_dual,
-                    setup: false,
-                })
-            }
-            _ => self.solve(),
-        }
-    }
-
-    /// Primal solution of the last solve (steps then slacks).
+    /// Primal solution of the last solve (steps then residuals).
     pub fn x(&self) -> &[f64] {
         self.solver.as_ref().map_or(&[], |s| &s.solution.x)
     }
@@ -442,6 +417,13 @@ impl ClarabelQp {
     pub fn z(&self) -> &[f64] {
         self.solver.as_ref().map_or(&[], |s| &s.solution.z)
     }
+}
+
+fn set_tolerances(s: &mut DefaultSettings<f64>, tol: f64) {
+    s.tol_gap_abs = tol;
+    s.tol_gap_rel = tol;
+    s.tol_feas = tol;
+    s.tol_ktratio = 1e-6_f64.max(tol);
 }
 
 /// Measures `f` and adds the elapsed time to `acc`.

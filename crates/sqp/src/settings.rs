@@ -9,15 +9,21 @@ use crate::SqpError;
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum HessianStrategy {
-    /// [`HessianStrategy::BlockConvexified`] when the NLP describes its Hessian as blocks
-    /// ([`crate::Nlp::hessian_blocks`]), otherwise [`HessianStrategy::ExactRegularized`].
+    /// [`HessianStrategy::ExactAugmented`].
     #[default]
     Auto,
-    /// Exact Lagrangian Hessian plus `delta * I`; `delta` is raised when the QP fails or the
-    /// step shows too little curvature (`d' P d < kappa * d' d`), and lowered again afterwards.
+    /// Exact Lagrangian Hessian `H` plus the augmented-Lagrangian term `rho J_E' J_E` of the
+    /// equality rows (and fixed variables), plus `delta I` only if no `rho` makes it positive
+    /// definite (sparse Cholesky test). On the QP's feasible set `rho/2 ||c_E + J_E d||^2`
+    /// vanishes, so the step is the exact-Hessian SQP step whenever `H` is positive definite on
+    /// the null space of `J_E` (second-order sufficiency); locally quadratic convergence.
+    ExactAugmented,
+    /// Exact Hessian plus `delta I`, `delta` the smallest shift that passes the Cholesky test
+    /// (IPOPT-like rules). Exact only where `H` itself is positive definite.
     ExactRegularized,
     /// Exact Hessian assembled from the NLP's dense blocks, each made positive definite by
-    /// clipping its eigenvalues at a floor (always PSD; no re-solves needed).
+    /// clipping its eigenvalues at a floor (always PSD; no re-solves needed; converges
+    /// linearly where the clipping removes curvature the solution needs).
     BlockConvexified,
     /// The NLP's Gauss-Newton approximation of the objective Hessian (least squares),
     /// constraint curvature left out.
@@ -39,18 +45,19 @@ pub enum ScalingMethod {
     GradientBased,
 }
 
-/// Sparse LDL factorization Clarabel uses for the QP's KKT system.
+/// Sparse LDL' factorization Clarabel uses for the QP's KKT system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum QpLinearSolver {
-    /// QDLDL: simplicial (column by column) LDL'; cheap for small, very sparse KKT systems.
+    /// Chosen by Clarabel from the KKT matrix's fill: QDLDL when the factor is sparse
+    /// (flops / nonzeros of L below 40), faer's supernodal LDL' when dense blocks make it
+    /// pay (the gait2d KKT systems: 1.6-2.4x faster per interior-point iteration).
     #[default]
+    Auto,
+    /// QDLDL: simplicial (column by column) LDL'.
     Qdldl,
-    /// faer's sparse LDL': supernodal (dense-block kernels) when the fill makes it pay,
-    /// so faster on KKT systems with dense per-node blocks (gait2d: 1.5x per Clarabel
-    /// iteration at 25 intervals, 2.4x at 50). Runs single-threaded. Not the default: HS078
-    /// ends in a QP `NumericalError` with it (QDLDL solves it).
+    /// faer's sparse LDL' (supernodal where the fill makes it pay), single-threaded.
     Faer,
 }
 
@@ -61,7 +68,9 @@ pub struct SqpSettings {
     /// Convergence tolerance on the scaled KKT error (max of primal infeasibility,
     /// stationarity, complementarity; see the crate docs).
     pub tol: f64,
-    /// Largest unscaled constraint violation accepted at convergence.
+    /// Largest unscaled constraint violation accepted at convergence. Tighter than IPOPT's 1e-4:
+    /// near the solution the SQP's primal error falls quadratically, so it costs at most one
+    /// iteration, and users read the violation unscaled.
     pub constr_viol_tol: f64,
     /// "Acceptable" KKT level: reached for [`Self::acceptable_iter`] consecutive iterations,
     /// or when the solver has to stop early, the status is `Acceptable`.
@@ -70,7 +79,7 @@ pub struct SqpSettings {
     pub acceptable_constr_viol_tol: f64,
     /// Consecutive acceptable iterations that end the solve (0 disables this stop).
     pub acceptable_iter: usize,
-    /// Maximum number of SQP (outer) iterations.
+    /// Maximum number of SQP (outer) iterations, restoration iterations included.
     pub max_iter: usize,
     /// Wall-clock limit in seconds (`None`: no limit).
     pub time_limit: Option<f64>,
@@ -86,53 +95,55 @@ pub struct SqpSettings {
     pub infinity: f64,
     /// Eigenvalue floor for block convexification (relative to `max(1, largest |eigenvalue|)`).
     pub eigenvalue_floor: f64,
-    /// First nonzero Hessian regularization `delta` tried.
+    /// First augmentation weight `rho` tried by [`HessianStrategy::ExactAugmented`], relative to
+    /// `max|H_ij| / max diag(J_E' J_E)`.
+    pub augmentation_init: f64,
+    /// Largest relative `rho` before a shift `delta` is added instead.
+    pub augmentation_max: f64,
+    /// NLPs with Hessian blocks ([`crate::Nlp::hessian_blocks`]): the exact Hessian is used
+    /// once the scaled KKT error has fallen below this (before, the block-clipped one: far
+    /// from a solution the exact model's nearly flat directions give long, poor steps).
+    /// Without blocks the exact Hessian is used from the start.
+    pub exact_hessian_tol: f64,
+    /// First nonzero Hessian shift `delta` tried (IPOPT's `first_hessian_perturbation`).
     pub regularization_init: f64,
     /// Smallest nonzero `delta`; below it the next iteration starts at zero.
     pub regularization_min: f64,
     /// Largest `delta` before the QP is declared failed.
     pub regularization_max: f64,
-    /// Factor by which `delta` grows on a failed QP or curvature test.
+    /// Factor by which `delta` grows when the Cholesky test fails.
     pub regularization_increase: f64,
     /// Factor applied to the last `delta` as first trial in the next iteration.
     pub regularization_decrease: f64,
-    /// Curvature test of [`HessianStrategy::ExactRegularized`]: require `d'Pd >= kappa d'd`.
-    pub curvature_threshold: f64,
     /// Largest problem (variables) for which [`HessianStrategy::DampedBfgs`] is allowed.
     pub bfgs_max_variables: usize,
-    /// Initial l1 penalty parameter of the merit function (scaled problem).
-    pub penalty_init: f64,
-    /// Largest l1 penalty (and elastic weight) before the problem is declared locally infeasible.
-    pub penalty_max: f64,
-    /// Armijo sufficient-decrease constant (0 < eta < 0.5).
+    /// Armijo constant of the filter line search's f-type steps (0 < eta < 0.5).
     pub armijo: f64,
     /// Backtracking factor of the line search (0 < factor < 1).
     pub backtrack: f64,
-    /// Smallest step length before the line search gives up.
+    /// Smallest step length; below the filter's own minimum step (or this) the feasibility
+    /// restoration phase starts.
     pub min_step: f64,
-    /// Try a second-order correction when the full step is rejected (Maratos effect).
+    /// Second-order corrections (against the Maratos effect) when a full step is rejected.
     pub second_order_correction: bool,
-    /// Adaptive step damping (a Levenberg-Marquardt-like trust region): `damping * D` is added to
-    /// the QP Hessian, `D` the diagonal `1 / clamp(xu - xl, 1, 1e3)^2` (1 where unbounded)
-    /// divided by its largest entry, so the damping acts in a norm scaled by the variables'
-    /// ranges. After a step the line search cut to `alpha <= 1/8` it is sized so that a step
-    /// along a direction without model curvature has the accepted length (later cuts multiply it
-    /// by `nu`, which doubles per consecutive cut); after a full step it follows the ratio of
-    /// actual to predicted merit decrease (/3 above 3/4, x2 below 1/4, kept between); a failed
-    /// line search multiplies it by 1000. For convexified models that are poor far from the
-    /// solution, e.g. effort-only goals with constraint curvature the clipping removes. Off by
-    /// default: it changes the path of problems whose short steps are harmless.
-    pub step_damping: bool,
-    /// Smallest nonzero damping (scaled problem): the floor of its first sizing; a damping
-    /// relaxed below it drops to zero.
-    pub damping_min: f64,
-    /// Largest damping; a short step taken at it resets the damping to zero.
-    pub damping_max: f64,
+    /// Most second-order corrections per iteration.
+    pub max_soc: usize,
+    /// Iteration limit of one call of the feasibility restoration phase.
+    pub restoration_max_iter: usize,
     /// Clarabel's iteration limit per QP.
     pub qp_max_iter: u32,
-    /// Clarabel's gap and feasibility tolerances (absolute and relative) per QP.
+    /// Clarabel's tightest gap and feasibility tolerance (absolute and relative) per QP.
     pub qp_tol: f64,
-    /// Clarabel's sparse LDL factorization of the QP KKT system.
+    /// Inexact QP solves: the QP tolerance follows the current KKT error
+    /// (`clamp(1e-3 * kkt, qp_tol, 1e-6)`), exact near the solution. Tighter than the KKT
+    /// error so that the QP's active set is clean (a loose interior-point solution leaves
+    /// variables a hair off their bounds with nonzero multipliers).
+    pub qp_adaptive_tol: bool,
+    /// Active-set warm start: the QP is first solved on the previous QP's active set by one
+    /// sparse LDL' solve, accepted only if it satisfies every optimality condition of the QP
+    /// (bounds, inequality rows, multiplier signs); otherwise Clarabel solves it.
+    pub qp_active_set: bool,
+    /// Clarabel's sparse LDL' factorization of the QP KKT system.
     pub qp_linear_solver: QpLinearSolver,
 }
 
@@ -140,10 +151,10 @@ impl Default for SqpSettings {
     fn default() -> Self {
         Self {
             tol: 1e-6,
-            constr_viol_tol: 1e-4,
+            constr_viol_tol: 1e-6,
             acceptable_tol: 1e-4,
             acceptable_constr_viol_tol: 1e-2,
-            acceptable_iter: 10,
+            acceptable_iter: 15,
             max_iter: 500,
             time_limit: None,
             hessian: HessianStrategy::Auto,
@@ -152,25 +163,26 @@ impl Default for SqpSettings {
             scaling_min_factor: 1e-8,
             infinity: 1e20,
             eigenvalue_floor: 1e-8,
+            augmentation_init: 1e-2,
+            augmentation_max: 1e4,
+            exact_hessian_tol: 1e-2,
             regularization_init: 1e-4,
-            regularization_min: 1e-12,
-            regularization_max: 1e12,
+            regularization_min: 1e-20,
+            regularization_max: 1e20,
             regularization_increase: 8.0,
             regularization_decrease: 1.0 / 3.0,
-            curvature_threshold: 1e-8,
             bfgs_max_variables: 500,
-            penalty_init: 1.0,
-            penalty_max: 1e8,
             armijo: 1e-4,
             backtrack: 0.5,
             min_step: 1e-12,
             second_order_correction: true,
-            step_damping: false,
-            damping_min: 1e-4,
-            damping_max: 1e8,
+            max_soc: 2,
+            restoration_max_iter: 300,
             qp_max_iter: 100,
             qp_tol: 1e-9,
-            qp_linear_solver: QpLinearSolver::Qdldl,
+            qp_adaptive_tol: true,
+            qp_active_set: true,
+            qp_linear_solver: QpLinearSolver::Auto,
         }
     }
 }
@@ -197,16 +209,14 @@ impl SqpSettings {
             ("scaling_min_factor", self.scaling_min_factor),
             ("infinity", self.infinity),
             ("eigenvalue_floor", self.eigenvalue_floor),
+            ("augmentation_init", self.augmentation_init),
+            ("augmentation_max", self.augmentation_max),
+            ("exact_hessian_tol", self.exact_hessian_tol),
             ("regularization_init", self.regularization_init),
             ("regularization_min", self.regularization_min),
             ("regularization_max", self.regularization_max),
-            ("curvature_threshold", self.curvature_threshold),
-            ("penalty_init", self.penalty_init),
-            ("penalty_max", self.penalty_max),
             ("min_step", self.min_step),
             ("qp_tol", self.qp_tol),
-            ("damping_min", self.damping_min),
-            ("damping_max", self.damping_max),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -221,6 +231,13 @@ impl SqpSettings {
                 "scaling_min_factor",
                 self.scaling_min_factor,
                 "a value <= 1",
+            ));
+        }
+        if self.augmentation_init > self.augmentation_max {
+            return Err(bad(
+                "augmentation_init",
+                self.augmentation_init,
+                "a value <= augmentation_max",
             ));
         }
         if self.regularization_min > self.regularization_init
@@ -244,20 +261,6 @@ impl SqpSettings {
                 "regularization_decrease",
                 self.regularization_decrease,
                 "a number in (0, 1)",
-            ));
-        }
-        if self.damping_min > self.damping_max {
-            return Err(bad(
-                "damping_min",
-                self.damping_min,
-                "a value <= damping_max",
-            ));
-        }
-        if self.penalty_init > self.penalty_max {
-            return Err(bad(
-                "penalty_init",
-                self.penalty_init,
-                "a value <= penalty_max",
             ));
         }
         if !(self.armijo > 0.0 && self.armijo < 0.5) {

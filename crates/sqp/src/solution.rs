@@ -57,14 +57,14 @@ pub enum SqpStatus {
     IterationLimit,
     /// `time_limit` exceeded.
     TimeLimit,
-    /// Converged to a point that minimizes the constraint violation but is infeasible:
-    /// the elastic QP cannot reduce the linearized violation even at the largest penalty.
+    /// Converged to a point that minimizes the constraint violation but is infeasible: the
+    /// restoration phase finds no step that reduces the least-squares violation.
     LocallyInfeasible,
-    /// The QP subproblem failed even after regularization, rebuilding and the elastic mode.
+    /// The QP subproblem failed even after rebuilding and Hessian shifts.
     QpFailure(QpStatus),
     /// NaN/Inf or an [`crate::EvalError`] that backtracking could not avoid (e.g. at `x0`).
     NumericalError,
-    /// The line search could not find an acceptable step along repeated directions.
+    /// Neither the line search nor the restoration phase found an acceptable point.
     LineSearchFailure,
     /// The observer or the cancel flag asked to stop.
     UserStop,
@@ -86,9 +86,6 @@ pub struct SqpStats {
     pub qp_solves: usize,
     /// Interior-point iterations summed over all QPs.
     pub qp_iterations: usize,
-    /// KKT factorizations inside Clarabel (one per interior-point iteration plus one for its
-    /// initial point, per QP).
-    pub factorizations: usize,
     /// Times Clarabel solvers were built (setup with symbolic factorization).
     pub qp_setups: usize,
     /// Objective evaluations.
@@ -101,12 +98,22 @@ pub struct SqpStats {
     pub jacobian_evals: usize,
     /// Hessian evaluations (exact, block or Gauss-Newton).
     pub hessian_evals: usize,
-    /// Second-order corrections tried / accepted.
+    /// Second-order corrections tried.
     pub soc_tried: usize,
     /// Second-order corrections accepted.
     pub soc_accepted: usize,
-    /// Iterations that used the elastic (l1-relaxed) QP.
-    pub elastic_iterations: usize,
+    /// Sparse Cholesky factorizations of the QP Hessian (convexity tests).
+    pub hessian_factorizations: usize,
+    /// QPs solved on the predicted active set (one LDL' each, no Clarabel call).
+    pub active_set_solves: usize,
+    /// LDL' factorizations of the active-set KKT matrix (accepted or not).
+    pub active_set_factorizations: usize,
+    /// QPs Clarabel reported infeasible (each then relaxed by the feasibility QP).
+    pub infeasible_qps: usize,
+    /// Times the feasibility restoration phase was entered.
+    pub restorations: usize,
+    /// Iterations spent in restoration (included in `iterations`).
+    pub restoration_iterations: usize,
     /// Time in NLP callbacks.
     pub eval_time: Duration,
     /// Time in Clarabel (setup, updates and solves).

@@ -293,10 +293,10 @@ fn block_and_exact_strategies_agree_on_rosenbrock() {
             },
         )
         .unwrap();
-        let expect = if h == HessianStrategy::ExactRegularized {
-            "exact_regularized"
-        } else {
-            "block_convexified"
+        let expect = match h {
+            HessianStrategy::ExactRegularized => "exact_regularized",
+            HessianStrategy::BlockConvexified => "block_convexified",
+            _ => "exact_augmented",
         };
         assert_eq!(s.hessian_strategy(), expect);
         let sol = s.solve(&x0, None).unwrap();
@@ -368,7 +368,7 @@ fn infeasible_problem_is_locally_infeasible() {
         "{}",
         sol.diagnostics.message
     );
-    assert!(sol.stats.elastic_iterations > 0);
+    assert!(sol.stats.restorations > 0);
     assert!(!sol.diagnostics.most_violated.is_empty());
     assert!(
         sol.diagnostics.most_violated[0]

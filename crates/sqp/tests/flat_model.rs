@@ -1,11 +1,11 @@
-//! Step damping (`SqpSettings::step_damping`) on a problem where the convexified model is flat.
+//! A problem whose convexified model is flat where it starts.
 //!
 //! `min sum_i f(x_i)`, `f(x) = -cos(x) + x^4 / 1000`, on `[-1000, 1000]`, started where every
-//! `f''(x) = cos(x) + 0.012 x^2 < 0`: block convexification clips those 1x1 Hessian blocks to
-//! the eigenvalue floor, the undamped QP step runs to the variable bounds, and the line search
-//! has to backtrack eight times (alpha = 2^-8, seen with `DAMPING_TRACE=1`). Checked
+//! `f''(x) = cos(x) + 0.012 x^2 < 0`: the block-clipped Hessian (used far from a solution) has
+//! only the eigenvalue floor there, so the QP step runs to the variable bounds and the line
+//! search must bring it back; near the answer the exact Hessian takes over. Checked
 //! independently: at the answer every `x_i` solves `f'(x) = sin(x) + 0.004 x^3 = 0` with
-//! `f''(x) > 0`.
+//! `f''(x) > 0` (a strict local minimizer), and the last steps converge quadratically.
 
 use hilltop_sqp::{CscPattern, EvalError, HessianBlock, Nlp, SqpSettings, SqpSolver, SqpStatus};
 
@@ -77,40 +77,42 @@ impl Nlp for Cosines {
     }
 }
 
-fn solve(step_damping: bool) -> (SqpStatus, f64, Vec<f64>, usize) {
+#[test]
+fn reaches_a_strict_minimizer_quadratically() {
     let n = 8;
     let settings = SqpSettings {
-        step_damping,
         max_iter: 200,
         ..SqpSettings::default()
     };
     let mut solver = SqpSolver::new(Cosines { n }, settings).expect("valid problem");
-    if std::env::var("DAMPING_TRACE").is_ok() {
-        solver.set_observer(hilltop_sqp::IterationPrinter::stderr());
-    }
+    let kkt = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = kkt.clone();
+    solver.set_observer(move |i: &hilltop_sqp::IterationInfo| {
+        log.lock().unwrap().push(i.kkt_error);
+        std::ops::ControlFlow::Continue(())
+    });
     // Starts in [2.2, 3.6], where f'' < 0.
     let x0: Vec<f64> = (0..n).map(|i| 2.2 + 0.2 * i as f64).collect();
     let sol = solver.solve(&x0, None).expect("valid input");
-    (
+    assert_eq!(
         sol.status,
-        sol.objective,
-        sol.x.clone(),
-        sol.stats.objective_evals,
-    )
-}
-
-#[test]
-fn damping_reaches_a_minimizer_with_fewer_evaluations() {
-    let (status, _f, x, evals_damped) = solve(true);
-    assert_eq!(status, SqpStatus::Converged);
-    for v in &x {
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    for v in &sol.x {
         let fp = v.sin() + 0.004 * v.powi(3);
         let fpp = v.cos() + 0.012 * v * v;
-        assert!(fp.abs() < 1e-6 && fpp > 0.0, "x = {x:?}");
+        assert!(fp.abs() < 1e-6 && fpp > 0.0, "x = {:?}", sol.x);
     }
-    let (_, _, _, evals_plain) = solve(false);
-    assert!(
-        evals_damped < evals_plain,
-        "damped {evals_damped} vs undamped {evals_plain} objective evaluations"
-    );
+    // The last KKT errors above 1e-10 fall by far more than a linear factor each iteration.
+    let k: Vec<f64> = kkt
+        .lock()
+        .unwrap()
+        .iter()
+        .copied()
+        .filter(|&e| e > 1e-12)
+        .collect();
+    let r = k[k.len() - 1] / k[k.len() - 2];
+    assert!(r < 0.1, "last KKT ratio {r:.3e} (errors {k:?})");
 }
