@@ -124,7 +124,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown solver key",
             with("[solver]\nmax_iterations = 3\n"),
-            "error: bad.toml:15:1: `solver.max_iterations`: unknown key `max_iterations`; did you mean `max_iter`? (expected one of: `tol`, `constr_viol_tol`, `acceptable_tol`, `acceptable_constr_viol_tol`, `acceptable_iter`, `max_iter`, `time_limit`, `hessian`, `scaling`, `scaling_max_gradient`, `scaling_min_factor`, `infinity`, `eigenvalue_floor`, `regularization_init`, `regularization_min`, `regularization_max`, `regularization_increase`, `regularization_decrease`, `curvature_threshold`, `bfgs_max_variables`, `penalty_init`, `penalty_max`, `armijo`, `backtrack`, `min_step`, `second_order_correction`, `step_damping`, `damping_min`, `damping_max`, `qp_max_iter`, `qp_tol`, `qp_linear_solver`)",
+            "error: bad.toml:15:1: `solver.max_iterations`: unknown key `max_iterations`; did you mean `max_iter`? (expected one of: `tol`, `constr_viol_tol`, `acceptable_tol`, `acceptable_constr_viol_tol`, `acceptable_iter`, `max_iter`, `time_limit`, `hessian`, `scaling`, `scaling_max_gradient`, `scaling_min_factor`, `infinity`, `eigenvalue_floor`, `augmentation_init`, `augmentation_max`, `exact_hessian_tol`, `regularization_init`, `regularization_min`, `regularization_max`, `regularization_increase`, `regularization_decrease`, `bfgs_max_variables`, `armijo`, `backtrack`, `min_step`, `second_order_correction`, `max_soc`, `restoration_max_iter`, `qp_max_iter`, `qp_tol`, `qp_adaptive_tol`, `qp_active_set`, `qp_linear_solver`)",
         ),
         (
             "unknown scheme",

@@ -58,7 +58,10 @@ fn cli_writes_every_output_and_usable_parameter_files() {
 }
 
 /// Two identical muscles whose F_o are both fitted: only their sum reaches the torque, so the
-/// reduced Hessian is singular along (+1, -1) (reference: that algebraic identity).
+/// reduced Hessian is singular along (+1, -1) (reference: that algebraic identity). Both start at
+/// the same value: the objective is flat along F1 + F2 = const, so from unequal starts the fit
+/// may end anywhere on that line, also on a bound (seen: F1 at its 500 N bound from 2600/2500),
+/// where one parameter is determined by the bound and nothing is singular.
 #[test]
 fn identical_muscles_give_a_near_singular_warning_with_its_direction() {
     let base = std::fs::read_to_string("problems/fit_synthetic.toml").unwrap();
@@ -67,8 +70,8 @@ fn identical_muscles_give_a_near_singular_warning_with_its_direction() {
     let text = format!(
         "{}[[muscle]]\nname = \"twin\"\nlibrary = \"gait10dof18musc/soleus_r\"\n\
          moment_arm = [0.05]\nlength_at_zero = 0.29\n\n\
-         [parameters.\"lumped.f_max\"]\nlower = 500.0\nupper = 10000.0\nstart = 2600.0\n\
-         [parameters.\"twin.f_max\"]\nlower = 500.0\nupper = 10000.0\nstart = 2500.0\n\n{}",
+         [parameters.\"lumped.f_max\"]\nlower = 500.0\nupper = 10000.0\nstart = 2550.0\n\
+         [parameters.\"twin.f_max\"]\nlower = 500.0\nupper = 10000.0\nstart = 2550.0\n\n{}",
         &base[..i],
         // the isometric trials on a coarser mesh are enough (and fast)
         base[j..base.find("[[trial]]\nname = \"isokinetic_60\"").unwrap()].to_string()

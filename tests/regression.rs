@@ -98,49 +98,20 @@ fn pendulum_matches_its_reference() {
 
 #[test]
 fn arm26_reach_matches_its_reference() {
-    // Stops at `acceptable` (KKT 4e-5): compared more loosely.
-    regression("arm26_reach", 1e-5, 1e-3);
+    regression("arm26_reach", 1e-6, 1e-4);
 }
 
 #[test]
 fn gait2d_track_matches_its_reference() {
-    // 25 SQP iterations to `acceptable` (KKT 4.5e-5, linear convergence): compared like arm26.
-    regression("gait2d_track", 1e-5, 1e-3);
+    regression("gait2d_track", 1e-6, 1e-4);
 }
 
-/// gait2d_predict from its file takes 305 SQP iterations (about 4 min in a release build, see
-/// its header), too long for the test run. Two checks instead: (1) the first 8 iterations from
-/// the file lower the effort from the tracking solution's 0.1055 (tests/reference/gait2d_track.json)
-/// by more than 3e-3 (the release run: 0.10026 after 8); (2) the committed reference
-/// (tests/reference/gait2d_predict.sto, the end of that release run) is a local optimum of the
-/// file's problem: started there the SQP is at `acceptable` after the 10 iterations that status
-/// needs, at the reference objective and states.
+/// gait2d_predict from its file (32 SQP iterations, 16 s in a release build): ends `acceptable`
+/// (the line search stalls at KKT 1.6e-6, violation 9e-11), at the reference objective and
+/// states. Speeds reach 15 rad/s, so states are compared to 1e-3 RMS.
 #[test]
-fn gait2d_predict_makes_progress_from_its_file() {
-    let p = problem("gait2d_predict", Some(8));
-    let r = run_stages(&p, None, &RunOptions::default()).unwrap();
-    let s = r.last();
-    assert_eq!(s.stats.iterations, 8, "{:?}", s.status);
-    let start = 0.1055;
-    assert!(
-        s.objective < start - 3e-3,
-        "effort {} after 8 iterations",
-        s.objective
-    );
-    assert!(
-        s.kkt.constraint_violation < 1e-2,
-        "max violation {:.1e}",
-        s.kkt.constraint_violation
-    );
-}
-
-#[test]
-fn gait2d_predict_reference_is_a_local_optimum() {
-    let guess = reference_table("gait2d_predict");
-    // Status `acceptable` needs 10 iterations below acceptable_tol; 30 leave room. States are
-    // compared to 1e-2 RMS (speeds reach 15 rad/s): those 10 iterations move along a flat valley
-    // of the optimum (seen: objective -4e-7 relative, knee_angle_l_dot 1.2e-3 rad/s RMS).
-    regression_from("gait2d_predict", Some(&guess), Some(30), 1e-5, 1e-2);
+fn gait2d_predict_matches_its_reference() {
+    regression("gait2d_predict", 1e-6, 1e-3);
 }
 
 #[test]
