@@ -20,6 +20,11 @@ use ipopt_columns::IpoptColumns;
 
 const RUNS: usize = 3;
 
+/// KKT errors of the final stage.
+fn final_kkt_history(r: &hilltop::solve::RunResult) -> Vec<f64> {
+    r.last().kkt_history.clone()
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -38,6 +43,15 @@ fn main() {
         .collect();
     all.sort();
     let mut notes = String::new();
+    // Fit files are `hilltop fit` inputs, not `hilltop solve` problems.
+    all.retain(|p| {
+        let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+        let fit = name.starts_with("fit_");
+        if fit {
+            let _ = writeln!(notes, "- `{name}`: a `hilltop fit` input (see the notes)");
+        }
+        !fit
+    });
     let ipopt = IpoptColumns::new();
     let (files, skipped): (Vec<_>, Vec<_>) = all.into_iter().partition(|p| {
         let n = p.file_name().unwrap().to_string_lossy().into_owned();
@@ -51,6 +65,7 @@ fn main() {
         );
     }
     let mut table = String::new();
+    let mut tails = String::new();
     for f in &files {
         let name = f.file_stem().unwrap().to_string_lossy().into_owned();
         let p = match load(f) {
@@ -118,9 +133,34 @@ fn main() {
             String::new()
         };
         let ipopt_cells = ipopt.cells(&ipopt_runs, median(wall.clone()));
+        let per_it: Vec<f64> = r
+            .stages
+            .iter()
+            .flat_map(|s| s.qp_history.iter().skip(1).map(|&q| q as f64))
+            .collect();
+        let qp_median = if per_it.is_empty() {
+            0.0
+        } else {
+            median(per_it)
+        };
+        if ["pendulum", "arm26_reach", "gait2d_track"].contains(&name.as_str()) {
+            let e = &final_kkt_history(&r);
+            let tail = &e[e.len().saturating_sub(6)..];
+            let cells: Vec<String> = tail.iter().map(|v| format!("{v:.1e}")).collect();
+            let ratios: Vec<String> = tail
+                .windows(2)
+                .map(|w| format!("{:.2}", w[1] / w[0]))
+                .collect();
+            let _ = writeln!(
+                tails,
+                "| {name} | {} | {} |",
+                cells.join(", "),
+                ratios.join(", ")
+            );
+        }
         let _ = writeln!(
             table,
-            "| {name} | {} N = {}{stages} | {} | {} | {} | {} | {} | {} | {} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{ipopt_cells}",
+            "| {name} | {} N = {}{stages} | {} | {} | {} | {} | {} | {} | {qp_median} | {} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{ipopt_cells}",
             s.transcription.scheme.name(),
             s.transcription.intervals,
             s.sizes.variables,
@@ -149,7 +189,8 @@ fn main() {
          problem, medians). Machine: shared, 2 cores; figures are indicative only. Columns: NLP \
          sizes of the final stage (variables, constraint rows, stored Jacobian and upper-triangle \
          Hessian nonzeros), SQP iterations and Clarabel interior-point iterations summed over \
-         stages, final status and objective, wall time of the whole run, and its split: setup \
+         stages, the median of Clarabel iterations per SQP iteration (0: the active-set solve \
+         answered without Clarabel), final status and objective, wall time of the whole run, and its split: setup \
          (transcription patterns and start point), evaluation (NLP callbacks), QP (Clarabel), \
          other (SQP linear algebra, line search, scaling).\n"
     );
@@ -157,13 +198,22 @@ fn main() {
     let (ipopt_header, ipopt_rule) = ipopt.header();
     let _ = writeln!(
         md,
-        "| problem | mesh | variables | constraints | Jacobian nnz | Hessian nnz | SQP it | QP it | status | objective | wall [s] | setup [s] | evaluation [s] | QP [s] | other [s] |{ipopt_header}"
+        "| problem | mesh | variables | constraints | Jacobian nnz | Hessian nnz | SQP it | QP it | QP it / SQP it (median) | status | objective | wall [s] | setup [s] | evaluation [s] | QP [s] | other [s] |{ipopt_header}"
     );
     let _ = writeln!(
         md,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{ipopt_rule}"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{ipopt_rule}"
     );
     md.push_str(&table);
+    if !tails.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nLocal convergence: the last six scaled KKT errors of the final stage (one run) and \
+             their ratios `e_(k+1) / e_k` (linear convergence at rate r keeps them near r; \
+             superlinear drives them to 0).\n\n| problem | last KKT errors | ratios |\n|---|---|---|"
+        );
+        md.push_str(&tails);
+    }
     let variants = ipopt_columns::variants(&ipopt, root, &filters, RUNS, &mut notes);
     if !notes.is_empty() {
         let _ = writeln!(md, "\nNot benchmarked:\n\n{notes}");

@@ -53,6 +53,10 @@ pub struct StageResult {
     pub diagnostics: Diagnostics,
     /// One trajectory per phase.
     pub trajectories: Vec<Trajectory>,
+    /// Scaled KKT error of every iterate (iteration 0 first): shows the local convergence rate.
+    pub kkt_history: Vec<f64>,
+    /// Clarabel iterations of every SQP iteration (iteration 0 first, 0 there).
+    pub qp_history: Vec<usize>,
 }
 
 /// The outcome of all stages that ran (the last one is the answer).
@@ -93,10 +97,15 @@ pub fn status_name(s: &SqpStatus) -> String {
 
 struct Observer {
     printer: Option<IterationPrinter<std::io::Stderr>>,
+    history: std::sync::Arc<std::sync::Mutex<(Vec<f64>, Vec<usize>)>>,
 }
 
 impl SqpObserver for Observer {
     fn observe(&mut self, info: &IterationInfo) -> ControlFlow<()> {
+        if let Ok(mut h) = self.history.lock() {
+            h.0.push(info.kkt_error);
+            h.1.push(info.qp_iterations);
+        }
         if let Some(p) = &mut self.printer {
             let _ = p.observe(info);
         }
@@ -155,8 +164,10 @@ pub fn run_stages(
                 sizes.hessian_nnz
             );
         }
+        let history = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));
         solver.set_observer(Observer {
             printer: opts.verbose.then(IterationPrinter::stderr),
+            history: history.clone(),
         });
         let setup_time = t0.elapsed();
         let sol = solver
@@ -184,6 +195,8 @@ pub fn run_stages(
             kkt: sol.kkt,
             diagnostics: sol.diagnostics,
             trajectories,
+            kkt_history: history.lock().map(|h| h.0.clone()).unwrap_or_default(),
+            qp_history: history.lock().map(|h| h.1.clone()).unwrap_or_default(),
         });
         if !ok || interrupted {
             break;

@@ -118,3 +118,60 @@ fn generator_reproduces_the_committed_files() {
         );
     }
 }
+
+/// The fit text with explicit starting values `(F_o, L_o, L_u)`.
+fn with_starts(f: f64, lo: f64, lu: f64) -> fit::FitProblem {
+    let text = std::fs::read_to_string("problems/fit_synthetic.toml")
+        .unwrap()
+        .replace(
+            "[parameters.f_max]\n",
+            &format!("[parameters.f_max]\nstart = {f}\n"),
+        )
+        .replace(
+            "[parameters.l_opt]\n",
+            &format!("[parameters.l_opt]\nstart = {lo}\n"),
+        )
+        .replace(
+            "[parameters.l_slack]\n",
+            &format!("[parameters.l_slack]\nstart = {lu}\n"),
+        );
+    fit::from_text(
+        &text,
+        "fit_synthetic.toml",
+        "fit_synthetic",
+        Path::new("problems"),
+    )
+    .unwrap()
+}
+
+/// Issue 15: the fit reaches the same parameters (1e-4 relative) from starts 30 % below the
+/// library soleus in all three parameters, and 30 % above in F_o and L_o (L_u + 30 % = 0.325 m
+/// is outside its bounds [0.15, 0.30]; it stays at the library 0.25 m). Reference: the fit
+/// from the library start (itself checked against the generating values above).
+#[test]
+fn same_parameters_from_starts_thirty_percent_off() {
+    let base = fit::fit(&problem("")).unwrap();
+    assert!(base.success, "library start: {}", base.status);
+    let (f, lo, lu) = (5137.0, 0.05, 0.25);
+    for (what, p) in [
+        ("-30 %", with_starts(0.7 * f, 0.7 * lo, 0.7 * lu)),
+        ("+30 % (F_o, L_o)", with_starts(1.3 * f, 1.3 * lo, lu)),
+    ] {
+        let r = fit::fit(&p).unwrap();
+        assert!(
+            r.success,
+            "{what}: {} after {} iterations",
+            r.status, r.iterations
+        );
+        for (a, b) in r.params.iter().zip(&base.params) {
+            let rel = (a.value - b.value).abs() / b.value.abs();
+            assert!(
+                rel < 1e-4,
+                "{what}: {} = {} vs {} from the library start",
+                a.name,
+                a.value,
+                b.value
+            );
+        }
+    }
+}

@@ -148,7 +148,7 @@ pub struct FitResult {
 /// Solver settings of a fit: Gauss-Newton (least squares), the file's tolerance and limit.
 pub fn sqp_settings(p: &FitProblem) -> SqpSettings {
     SqpSettings {
-        hessian: HessianStrategy::GaussNewton,
+        hessian: HessianStrategy::Auto,
         tol: p.settings.tol,
         max_iter: p.settings.max_iter,
         ..SqpSettings::default()

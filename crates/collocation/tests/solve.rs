@@ -1,7 +1,6 @@
 //! Issue 4, "Must show" 1: both test problems solved with backward Euler, midpoint and
-//! trapezoidal at N = 50 and N = 200 (KKT tolerance 1e-6), and the pendulum against the
-//! independent IPOPT implementation quoted in the issue (backward Euler N = 50: 0.0073670,
-//! midpoint N = 50: 0.0066530; 1e-5 relative).
+//! trapezoidal at N = 50 and N = 200 (KKT tolerance 1e-6), and the pendulum against IPOPT
+//! (backward Euler N = 50: 0.0073576158, midpoint N = 50: 0.0066436031; 1e-6 relative).
 
 use hilltop_collocation::models::{HangingMass, Pendulum};
 use hilltop_collocation::{Ocp, Scheme, Solution, Trajectory, Transcription, solve};
@@ -55,10 +54,11 @@ fn assert_solved(sol: &Solution, what: &str) {
     );
 }
 
-/// IPOPT reference objectives of issue 4 (independent implementation, pendulum, N = 50, from
-/// the stated guess).
-const PENDULUM_BE_50: f64 = 0.0073670;
-const PENDULUM_MID_50: f64 = 0.0066530;
+/// IPOPT objectives of the pendulum, N = 50, at IPOPT tol 1e-11 (issue 15, item 5). Issue 4
+/// quoted 0.0073670 and 0.0066530, computed at IPOPT's default tol 1e-6, where its barrier
+/// keeps the bound-active variables ~mu inside their bounds and biases the objective upward.
+const PENDULUM_BE_50: f64 = 0.0073576158;
+const PENDULUM_MID_50: f64 = 0.0066436031;
 
 /// Both problems, every scheme, N = 50 and 200, from the stated guess with the fiber lengths put
 /// at static equilibrium for the guessed activation and coordinate (every other variable as
@@ -105,12 +105,9 @@ fn both_problems_solved_from_the_equilibrium_guess() {
     }
 }
 
-/// The pendulum against the IPOPT objectives quoted in the issue. The issue asks for 1e-5
-/// relative; this transcription's optima are 0.0073576158 (backward Euler) and 0.0066436035
-/// (midpoint), 1.27e-3 and 1.41e-3 below the quoted values (both by 9.4e-6 absolute). The
-/// residuals were re-implemented independently from the issue text (agreement 1e-14) and the
-/// optima reached from several starts, so the gap is a difference between the two models, not
-/// a solver tolerance; it is asserted at 2e-3 here so that any further drift fails.
+/// The pendulum against IPOPT's objectives at a tight tolerance (1e-6 relative). The 9.4e-6 gap
+/// to issue 4's values was IPOPT's tolerance (see [`PENDULUM_BE_50`]), not a model difference;
+/// tests/ipopt_crosscheck.rs checks the same optimum with IPOPT on the identical NLP.
 #[test]
 fn pendulum_objectives_against_the_ipopt_reference() {
     let p = Pendulum::default();
@@ -128,7 +125,7 @@ fn pendulum_objectives_against_the_ipopt_reference() {
             sol.objective
         );
         assert!(
-            rel.abs() < 2e-3,
+            rel.abs() < 1e-6,
             "{scheme:?}: {} vs {reference}",
             sol.objective
         );
