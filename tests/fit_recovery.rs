@@ -7,7 +7,10 @@ use std::path::Path;
 use hilltop::fit::{self, synth};
 
 fn problem(extra: &str) -> fit::FitProblem {
-    let text = std::fs::read_to_string("problems/fit_synthetic.toml").unwrap() + extra;
+    from_text(std::fs::read_to_string("problems/fit_synthetic.toml").unwrap() + extra)
+}
+
+fn from_text(text: String) -> fit::FitProblem {
     fit::from_text(
         &text,
         "fit_synthetic.toml",
@@ -135,13 +138,7 @@ fn with_starts(f: f64, lo: f64, lu: f64) -> fit::FitProblem {
             "[parameters.l_slack]\n",
             &format!("[parameters.l_slack]\nstart = {lu}\n"),
         );
-    fit::from_text(
-        &text,
-        "fit_synthetic.toml",
-        "fit_synthetic",
-        Path::new("problems"),
-    )
-    .unwrap()
+    from_text(text)
 }
 
 /// Issue 15: the fit reaches the same parameters (1e-4 relative) from starts 30 % below the

@@ -537,28 +537,33 @@ impl<N: Nlp> SqpSolver<N> {
             run.info.stationarity = kkt.dual;
             run.info.complementarity = kkt.complementarity;
             run.info.kkt_error = kkt.overall;
-            if termination::converged(&kkt, &self.settings) {
-                if let Some((st, msg)) = self.checkpoint_observe_only(&mut run) {
-                    run.diag.message = msg;
-                    break st;
-                }
-                run.diag.message = format!(
-                    "KKT error {:.2e} <= tol {:.1e}",
-                    kkt.overall, self.settings.tol
-                );
-                break SqpStatus::Converged;
-            }
             let count = acceptable.record(&kkt, &self.settings);
-            if self.settings.acceptable_iter > 0 && count >= self.settings.acceptable_iter {
-                if let Some((st, msg)) = self.checkpoint_observe_only(&mut run) {
-                    run.diag.message = msg;
-                    break st;
-                }
-                run.diag.message = format!(
-                    "KKT error {:.2e} stayed below acceptable_tol {:.1e} for {count} iterations",
-                    kkt.overall, self.settings.acceptable_tol
-                );
-                break SqpStatus::Acceptable;
+            let done = if termination::converged(&kkt, &self.settings) {
+                Some((
+                    SqpStatus::Converged,
+                    format!(
+                        "KKT error {:.2e} <= tol {:.1e}",
+                        kkt.overall, self.settings.tol
+                    ),
+                ))
+            } else if self.settings.acceptable_iter > 0 && count >= self.settings.acceptable_iter {
+                Some((
+                    SqpStatus::Acceptable,
+                    format!(
+                        "KKT error {:.2e} stayed below acceptable_tol {:.1e} for {count} iterations",
+                        kkt.overall, self.settings.acceptable_tol
+                    ),
+                ))
+            } else {
+                None
+            };
+            if let Some((status, message)) = done {
+                // The observer sees the final iterate (and may still stop the run).
+                let (status, message) = self
+                    .checkpoint_observe_only(&mut run)
+                    .unwrap_or((status, message));
+                run.diag.message = message;
+                break status;
             }
             if let Some((st, msg)) = self.checkpoint(&mut run) {
                 run.diag.message = msg;
