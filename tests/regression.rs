@@ -106,9 +106,8 @@ fn gait2d_track_matches_its_reference() {
     regression("gait2d_track", 1e-6, 1e-4);
 }
 
-/// gait2d_predict from its file (32 SQP iterations, 16 s in a release build): ends `acceptable`
-/// (the line search stalls at KKT 1.6e-6, violation 9e-11), at the reference objective and
-/// states. Speeds reach 15 rad/s, so states are compared to 1e-3 RMS.
+/// gait2d_predict from its file (23 SQP iterations, 10 s in a release build, converged). Speeds
+/// reach 15 rad/s, so states are compared to 1e-3 RMS.
 #[test]
 fn gait2d_predict_matches_its_reference() {
     regression("gait2d_predict", 1e-6, 1e-3);

@@ -542,7 +542,12 @@ impl<N: Nlp> SqpSolver<N> {
     /// is `H d + g + J'(l + rho W r) + z = 0` with `r = c_E - t_E + J_E d` (and alike for fixed
     /// and bound-held variables). `r` is zero only up to Clarabel's tolerance, and `rho` can be
     /// large (1e5 on gait2d): without this the dual error stalls at `rho` times the QP's primal
-    /// residual. `soc`: the step is `Work::dsoc`, else `Work::d`.
+    /// residual. Likewise the shift `sigma` on predicted bound-active variables
+    /// ([`crate::hessian::HessianModel::convexify`], phase 1b) adds `sigma d_j` to their
+    /// stationarity: where such a bound is degenerate (multiplier ~0) Clarabel leaves the variable
+    /// a hair off it, and without the correction the dual error stalls at `sigma d_j` (seen on
+    /// gait2d_predict: 1.6e-6 for 10 iterations, ending `acceptable`; with it, converged in 23).
+    /// `soc`: the step is `Work::dsoc`, else `Work::d`.
     fn unaugment_multipliers(&mut self, soc: bool) {
         let rho = self.rho();
         if rho == 0.0 {
@@ -558,10 +563,13 @@ impl<N: Nlp> SqpSolver<N> {
                 self.w.lam_qp[i] += rho * rw[i] * r;
             }
         }
+        let sigma = self.hess.last.sigma;
         for j in 0..self.n {
             if xa[j] == 2 {
                 let r = self.w.x[j] + d[j] - Activity::target(xa[j], sb.xl[j], sb.xu[j]);
                 self.w.zx_qp[j] += rho * r;
+            } else if sigma > 0.0 && xa[j] != 0 {
+                self.w.zx_qp[j] += sigma * d[j];
             }
         }
     }
