@@ -1,20 +1,24 @@
-//! Ctrl-C (SIGINT) handling without extra dependencies: the first SIGINT sets a flag that the
-//! SQP solver checks at the end of every iteration (`SqpSolver::set_cancel_flag`), so `solve`
-//! stops cleanly and writes the current iterate; the handler then restores the default action,
-//! so a second Ctrl-C terminates at once. On non-Unix targets [`install`] does nothing.
+//! Stop signals without extra dependencies: the first SIGINT (Ctrl-C), SIGTERM (`kill`,
+//! `timeout`, Slurm, `docker stop`) or SIGHUP (closed terminal) sets a flag that the SQP solver
+//! checks at the end of every iteration (`SqpSolver::set_cancel_flag`), so `solve` stops
+//! cleanly and writes the current iterate; the handler then restores the default action of all
+//! three, so a second signal terminates at once (exit status 128 + signal number). The first is
+//! acknowledged on standard error at once (the solver may need a moment to reach the end of
+//! its iteration). On non-Unix
+//! targets [`install`] does nothing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
 static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
-/// The flag set by SIGINT (shared with the solver).
+/// The flag set by a stop signal (shared with the solver).
 pub fn flag() -> Arc<AtomicBool> {
     FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
         .clone()
 }
 
-/// Whether SIGINT has arrived.
+/// Whether a stop signal has arrived.
 pub fn interrupted() -> bool {
     FLAG.get().is_some_and(|f| f.load(Ordering::SeqCst))
 }
@@ -31,32 +35,50 @@ pub fn install() {
 mod imp {
     use std::sync::atomic::Ordering;
 
+    const SIGHUP: i32 = 1;
     const SIGINT: i32 = 2;
+    const SIGTERM: i32 = 15;
+    const SIGNALS: [i32; 3] = [SIGINT, SIGTERM, SIGHUP];
     const SIG_DFL: usize = 0;
 
     unsafe extern "C" {
         /// C library `signal(2)`; the handler is passed as its address (`sighandler_t`).
         fn signal(signum: i32, handler: usize) -> usize;
+        /// C library `write(2)` (async-signal-safe).
+        fn write(fd: i32, buf: *const u8, count: usize) -> isize;
     }
 
-    extern "C" fn on_sigint(_: i32) {
+    /// The acknowledgement printed when the first stop signal arrives.
+    const ACK: &[u8] =
+        b"\nhilltop: stopping at the end of this iteration (a second signal exits at once)\n";
+
+    extern "C" fn on_stop(_: i32) {
         // Only async-signal-safe work here: an atomic store (the OnceLock is initialized
         // before the handler is installed, so `get` is a plain atomic load) and signal(2).
         if let Some(f) = super::FLAG.get() {
             f.store(true, Ordering::SeqCst);
         }
-        // SAFETY: restoring the default disposition of SIGINT is async-signal-safe.
+        for sig in SIGNALS {
+            // SAFETY: restoring the default disposition is async-signal-safe.
+            unsafe {
+                signal(sig, SIG_DFL);
+            }
+        }
+        // SAFETY: write(2) to stderr of a static buffer is async-signal-safe; a failed
+        // write only loses the message.
         unsafe {
-            signal(SIGINT, SIG_DFL);
+            write(2, ACK.as_ptr(), ACK.len());
         }
     }
 
     pub fn install() {
-        let handler: extern "C" fn(i32) = on_sigint;
-        // SAFETY: `on_sigint` has the C signature `void (*)(int)` signal(2) expects and does
-        // only async-signal-safe work.
-        unsafe {
-            signal(SIGINT, handler as usize);
+        let handler: extern "C" fn(i32) = on_stop;
+        for sig in SIGNALS {
+            // SAFETY: `on_stop` has the C signature `void (*)(int)` signal(2) expects and does
+            // only async-signal-safe work.
+            unsafe {
+                signal(sig, handler as usize);
+            }
         }
     }
 }

@@ -254,9 +254,28 @@ fn failed_solve_writes_its_last_iterate_marked_failed() {
     assert!(svg.contains("muscle1") && svg.contains("excitation"));
 }
 
+/// SIGINT (Ctrl-C), SIGTERM (`kill`, `timeout`, Slurm, `docker stop`) and SIGHUP (closed
+/// terminal) each stop the run at the end of the iteration and write the iterate (exit 5).
 #[cfg(unix)]
 #[test]
-fn ctrl_c_stops_at_the_end_of_an_iteration_and_writes_the_iterate() {
+fn stop_signals_stop_at_the_end_of_an_iteration_and_write_the_iterate() {
+    for sig in ["INT", "TERM", "HUP"] {
+        stop_with_signal(sig);
+    }
+}
+
+/// A second stop signal terminates at once (the default action restored by the first).
+#[cfg(unix)]
+#[test]
+fn a_second_signal_terminates_at_once() {
+    stop_with_signal("TERM TERM");
+}
+
+/// Starts a slow solve, waits for its first iteration, sends the signals `sigs` (space
+/// separated) and checks the outcome: one signal, exit 5 with the iterate written; two, killed
+/// by the second.
+#[cfg(unix)]
+fn stop_with_signal(sigs: &str) {
     let dir = tempfile::tempdir().unwrap();
     // a fine mesh so that iterations take a while
     let f = variant(
@@ -287,14 +306,43 @@ fn ctrl_c_stops_at_the_end_of_an_iteration_and_writes_the_iterate() {
             break;
         }
     }
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
-    let code = child.wait().unwrap().code();
-    assert_eq!(code, Some(5), "{seen:?}\n{rest:?}");
+    let sigs: Vec<&str> = sigs.split_whitespace().collect();
+    let mut rest: Vec<String> = Vec::new();
+    for (k, sig) in sigs.iter().enumerate() {
+        if k > 0 {
+            // The second only after the first is acknowledged (two pending signals of a kind
+            // would merge into one).
+            for l in lines.by_ref() {
+                let l = l.unwrap();
+                let ack = l.contains("stopping at the end of this iteration");
+                rest.push(l);
+                if ack {
+                    break;
+                }
+            }
+        }
+        let status = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+    rest.extend(lines.map(|l| l.unwrap()));
+    assert!(
+        rest.iter()
+            .any(|l| l.contains("stopping at the end of this iteration")),
+        "the first signal is acknowledged: {rest:?}"
+    );
+    let exit = child.wait().unwrap();
+    let sig = sigs[0];
+    if sigs.len() > 1 {
+        use std::os::unix::process::ExitStatusExt;
+        assert_eq!(exit.signal(), Some(15), "{rest:?}");
+        assert!(!out.join("summary.json").exists(), "nothing written");
+        return;
+    }
+    let code = exit.code();
+    assert_eq!(code, Some(5), "SIG{sig}: {seen:?}\n{rest:?}");
     assert!(rest.iter().any(|l| l.contains("interrupted")), "{rest:?}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
