@@ -826,11 +826,7 @@ impl HessianModel {
                     self.last = cur;
                     return Ok(cur);
                 }
-                sig *= if self.sigma_last == 0.0 && sig == first {
-                    100.0
-                } else {
-                    s.regularization_increase
-                };
+                sig = grown_shift(sig, first, self.sigma_last, s);
             }
         }
         self.sigma_last = 0.0;
@@ -872,12 +868,7 @@ impl HessianModel {
                 self.last = cur;
                 return Ok(cur);
             }
-            // IPOPT: a first shift grows fast (x100), later ones by regularization_increase.
-            d *= if self.delta_last == 0.0 && d == first {
-                100.0
-            } else {
-                s.regularization_increase
-            };
+            d = grown_shift(d, first, self.delta_last, s);
         }
     }
     /// `P` of the active-set solve into [`Self::pa`]: `H + rho (J_A'J_A + I_B)` over the
@@ -944,6 +935,16 @@ fn check_blocks(bl: &[HessianBlock], n: usize) -> Result<(), SqpError> {
         }
     }
     Ok(())
+}
+
+/// The next trial of a shift: IPOPT lets a first shift (no shift in the last iteration) grow
+/// fast (x100), later ones by `regularization_increase`.
+fn grown_shift(v: f64, first: f64, last: f64, s: &SqpSettings) -> f64 {
+    v * if last == 0.0 && v == first {
+        100.0
+    } else {
+        s.regularization_increase
+    }
 }
 
 #[cfg(test)]
