@@ -28,6 +28,13 @@ fn fixture(dir: &Path) {
         dir.join("models/pendulum.toml"),
     )
     .unwrap();
+    // The pendulum without mass and inertia (issue 13, finding 7).
+    let pendulum = std::fs::read_to_string(dir.join("models/pendulum.toml")).unwrap();
+    let massless = pendulum
+        .replace("mass = 4.0", "mass = 0.0")
+        .replace("inertia = 0.05", "inertia = 0.0");
+    assert_ne!(massless, pendulum);
+    std::fs::write(dir.join("models/massless.toml"), massless).unwrap();
     std::fs::write(dir.join("short.csv"), "time,q\n0,0\n0.3,0.5\n").unwrap();
     std::fs::write(dir.join("nan.csv"), "time,q\n0,0\n0.3,nan\n0.6,1\n").unwrap();
 }
@@ -176,6 +183,11 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "unknown library muscle",
             with("[model.muscles.muscle1]\nlibrary = \"soleos\"\n"),
             "error: bad.toml:15:11: `model.muscles.muscle1.library`: unknown library muscle `soleos`; did you mean `ward2009/soleus`? (`hilltop curves --list-muscles` lists the 70 entries)",
+        ),
+        (
+            "massless model",
+            BASE.replace("models/pendulum.toml", "models/massless.toml"),
+            "error: bad.toml:3:8: `model.file`: model file `models/massless.toml`: mass matrix at the default pose: found singular: coordinate(s) `q` move no mass or inertia, expected positive definite (every coordinate moves a body with mass > 0 or inertia > 0)",
         ),
         // ---- missing files
         (

@@ -385,7 +385,39 @@ impl Model {
                 deps,
             });
         }
+        model.check_mass_matrix()?;
         Ok(model)
+    }
+
+    /// Rejects a model whose mass matrix at the default pose is singular (a coordinate that
+    /// moves no mass or inertia): forward simulation and the skeleton rows would fail later.
+    fn check_mass_matrix(&self) -> Result<(), ModelError> {
+        let n = self.nq();
+        if n == 0 {
+            return Ok(());
+        }
+        let mut ws = self.workspace::<f64>();
+        let m = self.mass_matrix(&mut ws, &self.default_q());
+        let dmax = (0..n).map(|i| m[(i, i)].abs()).fold(0.0, f64::max);
+        let light: Vec<String> = (0..n)
+            .filter(|&i| m[(i, i)].is_nan() || m[(i, i)] <= 1e-12 * dmax.max(1e-300))
+            .map(|i| format!("`{}`", self.coordinates[i].name))
+            .collect();
+        if light.is_empty() && m.clone().cholesky().is_some() {
+            return Ok(());
+        }
+        Err(ModelError::invalid(
+            "mass matrix at the default pose",
+            if light.is_empty() {
+                "singular".to_string()
+            } else {
+                format!(
+                    "singular: coordinate(s) {} move no mass or inertia",
+                    light.join(", ")
+                )
+            },
+            "positive definite (every coordinate moves a body with mass > 0 or inertia > 0)",
+        ))
     }
 
     /// Parses, validates and freezes a TOML model description.

@@ -71,6 +71,14 @@ fn validation_names_what_is_wrong_and_what_is_expected() {
             "body `a`: mass [kg]: found -1, expected >= 0",
         ),
         (
+            // The outer body without mass or inertia: q2 moves nothing (issue 13, finding 7).
+            BASE.replace(
+                "name = \"b\"\nmass = 1.0\ncom = [0.0, -0.2]\ninertia = 0.01",
+                "name = \"b\"\nmass = 0.0\ncom = [0.0, -0.2]\ninertia = 0.0",
+            ),
+            "mass matrix at the default pose: found singular: coordinate(s) `q2` move no mass or inertia, expected positive definite",
+        ),
+        (
             BASE.replace("parent = \"a\"", "parent = \"c\""),
             "unknown body `c`",
         ),

@@ -497,8 +497,9 @@ fn external_point_force_generalized_forces() {
     assert!((out[1] - (r[0] * f[1] - r[1] * f[0])).abs() < 1e-14);
 }
 
-/// A massless, inertia-free chain has a singular mass matrix: forward dynamics says so instead
-/// of returning garbage.
+/// A massless, inertia-free chain has a singular mass matrix: the model is rejected when it is
+/// built (naming the coordinate), and forward dynamics reports a singular mass matrix (here at a
+/// non-finite state) instead of returning garbage.
 #[test]
 fn singular_mass_matrix_is_reported() {
     let text = r#"
@@ -516,10 +517,15 @@ child = "a"
 [[joint.coordinate]]
 name = "q"
 "#;
-    let model = Model::from_toml_str(text).unwrap();
+    let e = Model::from_toml_str(text).unwrap_err().to_string();
+    assert!(
+        e.contains("coordinate(s) `q` move no mass or inertia"),
+        "{e}"
+    );
+    let model = Model::from_toml_str(&text.replace("inertia = 0.0", "inertia = 0.1")).unwrap();
     let mut ws = model.workspace::<f64>();
     let e = model
-        .forward_dynamics(&mut ws, &[0.0], &[0.0], &[1.0])
+        .forward_dynamics(&mut ws, &[f64::NAN], &[0.0], &[1.0])
         .unwrap_err();
     assert!(e.to_string().contains("not positive definite"), "{e}");
     assert!(
