@@ -99,16 +99,16 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value = "radau5")]
     pub integrator: crate::simulate::Method,
     /// Relative tolerance (default 1e-6).
-    #[arg(long, value_name = "TOL")]
+    #[arg(long, value_name = "TOL", value_parser = positive)]
     pub rtol: Option<f64>,
     /// Absolute tolerance (default 1e-8).
-    #[arg(long, value_name = "TOL")]
+    #[arg(long, value_name = "TOL", value_parser = positive)]
     pub atol: Option<f64>,
     /// End time [s] (default: the last control sample, or the solution's end).
     #[arg(long, value_name = "SECONDS")]
     pub t_end: Option<f64>,
     /// Output interval [s] (default: 500 intervals; the solution's nodes with --from-solution).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = positive)]
     pub dt: Option<f64>,
     /// Interpolation of the controls (default: linear for a table; for a solution the
     /// scheme's: zero-order hold for backward Euler and midpoint, linear for trapezoidal).
@@ -219,4 +219,15 @@ fn curves(args: CurvesArgs) -> Result<()> {
         println!("  {}", f.display());
     }
     Ok(())
+}
+
+/// A finite number > 0 (tolerances, intervals): refused on the command line, not later.
+fn positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite number > 0")),
+        Err(_) => Err(format!(
+            "`{s}` is not a number (expected a finite number > 0)"
+        )),
+    }
 }

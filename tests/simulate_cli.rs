@@ -327,3 +327,20 @@ fn bad_inputs_are_named() {
         "{err}"
     );
 }
+
+/// Tolerances and the output interval must be finite and > 0: refused on the command line
+/// (exit 2, naming the flag), not accepted and failing later (issue 13, finding 7).
+#[test]
+fn non_positive_tolerances_are_refused_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let problem = root().join("problems/pendulum.toml");
+    for (flag, value) in [("--atol", "0"), ("--rtol", "-1e-6"), ("--dt", "inf")] {
+        let arg = format!("{flag}={value}");
+        let (code, _, err) = hilltop(&["simulate", problem.to_str().unwrap(), &arg], dir.path());
+        assert_eq!(code, 2, "{arg}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("not a finite number > 0"),
+            "{arg}: {err}"
+        );
+    }
+}
