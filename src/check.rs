@@ -33,9 +33,10 @@ pub fn summary(p: &Problem) -> Result<String, Failure> {
         s,
         "variables   {} states ({}), {} controls ({})",
         p.dynamics.states.len(),
-        crate::problem::names::list(&p.labels.state_names),
+        // Every name: `check` is where a user looks up what patterns can match.
+        p.labels.state_names.join(", "),
         p.dynamics.controls.len(),
-        crate::problem::names::list(&p.labels.control_names)
+        p.labels.control_names.join(", ")
     );
     for ph in &p.phases {
         let d = match ph.duration {

@@ -57,6 +57,26 @@ fn check_runs_on_every_example() {
     }
 }
 
+/// `check` lists every state and control name (issue 13, item 9: it stopped at 12), e.g. all 54
+/// states of gait2d (9 coordinates, 9 speeds, 18 activations, 18 fiber lengths).
+#[test]
+fn check_lists_every_variable_name() {
+    let (code, out, err) = hilltop(&["check", "problems/gait2d_track.toml"], &root());
+    assert_eq!(code, 0, "{err}");
+    let line = out.lines().find(|l| l.starts_with("variables")).unwrap();
+    assert!(line.starts_with("variables   54 states ("), "{line}");
+    for name in [
+        "pelvis_tx",
+        "ankle_angle_l_dot",
+        "tib_ant_l_a",
+        "tib_ant_l_l",
+        "tib_ant_l_e",
+    ] {
+        assert!(line.contains(name), "{name} missing: {line}");
+    }
+    assert!(!line.contains("in all"), "{line}");
+}
+
 /// Loads `file` with `[model] dynamics = "builtin"` (hilltop-collocation's hand-written model).
 fn load_builtin(file: &str) -> hilltop::problem::Problem {
     let dir = tempfile::tempdir().unwrap();
