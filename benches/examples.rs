@@ -20,11 +20,6 @@ use ipopt_columns::IpoptColumns;
 
 const RUNS: usize = 3;
 
-/// KKT errors of the final stage.
-fn final_kkt_history(r: &hilltop::solve::RunResult) -> Vec<f64> {
-    r.last().kkt_history.clone()
-}
-
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -144,7 +139,7 @@ fn main() {
             median(per_it)
         };
         if ["pendulum", "arm26_reach", "gait2d_track"].contains(&name.as_str()) {
-            let e = &final_kkt_history(&r);
+            let e = &r.last().kkt_history;
             let tail = &e[e.len().saturating_sub(6)..];
             let cells: Vec<String> = tail.iter().map(|v| format!("{v:.1e}")).collect();
             let ratios: Vec<String> = tail

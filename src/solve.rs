@@ -183,6 +183,10 @@ pub fn run_stages(
             interrupted = true;
         }
         start = trajectories.clone();
+        let (kkt_history, qp_history) = history
+            .lock()
+            .map(|mut h| std::mem::take(&mut *h))
+            .unwrap_or_default();
         stages.push(StageResult {
             transcription: st.transcription,
             sizes,
@@ -195,8 +199,8 @@ pub fn run_stages(
             kkt: sol.kkt,
             diagnostics: sol.diagnostics,
             trajectories,
-            kkt_history: history.lock().map(|h| h.0.clone()).unwrap_or_default(),
-            qp_history: history.lock().map(|h| h.1.clone()).unwrap_or_default(),
+            kkt_history,
+            qp_history,
         });
         if !ok || interrupted {
             break;

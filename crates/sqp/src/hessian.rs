@@ -284,6 +284,41 @@ struct Blocks {
     w: Vec<f64>,
 }
 
+impl Blocks {
+    /// The NLP's block values at `x` (finite, or an error).
+    fn evaluate<N: Nlp>(
+        &mut self,
+        nlp: &mut N,
+        x: &[f64],
+        sigma: f64,
+        lam: &[f64],
+        eval_time: &mut std::time::Duration,
+    ) -> Result<(), String> {
+        let vals = &mut self.vals;
+        crate::qp::timed(eval_time, || nlp.hessian_block_values(x, sigma, lam, vals))
+            .map_err(|e| e.to_string())?;
+        if !all_finite(&self.vals) {
+            return Err("Hessian block values contain NaN/Inf".into());
+        }
+        Ok(())
+    }
+
+    /// Clips the eigenvalues of every block in `vals` at `floor` (in place).
+    fn clip(dims: &[(usize, usize)], vals: &mut [f64], floor: f64, v: &mut [f64], w: &mut [f64]) {
+        for &(k, off) in dims {
+            convexify_block(k, &mut vals[off..off + k * k], floor, v, w);
+        }
+    }
+
+    /// `out` = the sum of the blocks in `vals`, on the P pattern.
+    fn scatter(map: &[(usize, usize)], vals: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for &(bi, pi) in map {
+            out[pi] += vals[bi];
+        }
+    }
+}
+
 /// How `P` was made positive definite in the last [`HessianModel::convexify`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct Curvature {
@@ -562,26 +597,11 @@ impl HessianModel {
         let called = match self.strategy {
             Strategy::Augmented if self.blocks.is_some() => {
                 let b = self.blocks.as_mut().expect("blocks");
-                crate::qp::timed(eval_time, || {
-                    nlp.hessian_block_values(x, sigma, lam, &mut b.vals)
-                })
-                .map_err(|e| e.to_string())?;
-                if !all_finite(&b.vals) {
-                    return Err("Hessian block values contain NaN/Inf".into());
-                }
-                pbase.fill(0.0);
-                for &(bi, pi) in &b.map {
-                    pbase[pi] += b.vals[bi];
-                }
+                b.evaluate(nlp, x, sigma, lam, eval_time)?;
+                Blocks::scatter(&b.map, &b.vals, pbase);
                 b.clip.copy_from_slice(&b.vals);
-                let floor = self.block_floor;
-                for &(k, off) in &b.dims {
-                    convexify_block(k, &mut b.clip[off..off + k * k], floor, &mut b.v, &mut b.w);
-                }
-                self.pclip.fill(0.0);
-                for &(bi, pi) in &b.map {
-                    self.pclip[pi] += b.clip[bi];
-                }
+                Blocks::clip(&b.dims, &mut b.clip, self.block_floor, &mut b.v, &mut b.w);
+                Blocks::scatter(&b.map, &b.clip, &mut self.pclip);
                 true
             }
             Strategy::Augmented | Strategy::Regularized | Strategy::GaussNewton => {
@@ -600,21 +620,9 @@ impl HessianModel {
             }
             Strategy::Blocks => {
                 let b = self.blocks.as_mut().expect("blocks");
-                crate::qp::timed(eval_time, || {
-                    nlp.hessian_block_values(x, sigma, lam, &mut b.vals)
-                })
-                .map_err(|e| e.to_string())?;
-                if !all_finite(&b.vals) {
-                    return Err("Hessian block values contain NaN/Inf".into());
-                }
-                let floor = self.block_floor;
-                for &(k, off) in &b.dims {
-                    convexify_block(k, &mut b.vals[off..off + k * k], floor, &mut b.v, &mut b.w);
-                }
-                pbase.fill(0.0);
-                for &(bi, pi) in &b.map {
-                    pbase[pi] += b.vals[bi];
-                }
+                b.evaluate(nlp, x, sigma, lam, eval_time)?;
+                Blocks::clip(&b.dims, &mut b.vals, self.block_floor, &mut b.v, &mut b.w);
+                Blocks::scatter(&b.map, &b.vals, pbase);
                 true
             }
             Strategy::Bfgs => {

@@ -58,12 +58,7 @@ impl<N: Nlp> SqpSolver<N> {
         run.st.restorations += 1;
         let (n, m) = (self.n, self.m);
         for _ in 0..self.settings.restoration_max_iter {
-            let kkt = self.kkt(false);
-            run.kkt = kkt.overall;
-            run.info.constraint_violation = kkt.constraint_violation;
-            run.info.stationarity = kkt.dual;
-            run.info.complementarity = kkt.complementarity;
-            run.info.kkt_error = kkt.overall;
+            self.record_kkt(run);
             if let Some(stop) = self.checkpoint(run) {
                 return Err(stop);
             }

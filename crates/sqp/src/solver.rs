@@ -424,6 +424,18 @@ impl<N: Nlp> SqpSolver<N> {
 
     /// Scaled KKT residuals at the current point with the current multipliers (`qp` false) or
     /// the QP's estimates (`qp` true).
+    /// The KKT error at the current iterate (its multipliers), recorded in `run` and its
+    /// iteration info.
+    pub(crate) fn record_kkt(&mut self, run: &mut Run) -> KktResiduals {
+        let kkt = self.kkt(false);
+        run.kkt = kkt.overall;
+        run.info.constraint_violation = kkt.constraint_violation;
+        run.info.stationarity = kkt.dual;
+        run.info.complementarity = kkt.complementarity;
+        run.info.kkt_error = kkt.overall;
+        kkt
+    }
+
     pub(crate) fn kkt(&mut self, qp: bool) -> KktResiduals {
         let (lam, zx) = if qp {
             (&self.w.lam_qp, &self.w.zx_qp)
@@ -531,12 +543,7 @@ impl<N: Nlp> SqpSolver<N> {
 
         let mut acceptable = AcceptableCounter::default();
         let status = loop {
-            let kkt = self.kkt(false);
-            run.kkt = kkt.overall;
-            run.info.constraint_violation = kkt.constraint_violation;
-            run.info.stationarity = kkt.dual;
-            run.info.complementarity = kkt.complementarity;
-            run.info.kkt_error = kkt.overall;
+            let kkt = self.record_kkt(&mut run);
             let count = acceptable.record(&kkt, &self.settings);
             let done = if termination::converged(&kkt, &self.settings) {
                 Some((
