@@ -29,7 +29,9 @@
 //!    each, accepted only when every optimality condition of the QP holds), else by Clarabel
 //!    (ZeroCone rows for equalities and fixed variables, NonnegativeCone rows for finite
 //!    inequality sides and bounds; one solver built with the fixed patterns and refilled with
-//!    `update_P/A/q/b`; tolerance tied to the KKT error). Bounds enter as bounds on the step,
+//!    `update_P/A/q/b`; tolerance tied to the KKT error). Its multipliers are corrected for the
+//!    convexification (`rho` times the QP's row residual, the bound shift times the step), so
+//!    they are the exact-Hessian QP's. Bounds enter as bounds on the step,
 //!    so **every iterate satisfies the variable bounds**.
 //! 3. **Inconsistent linearization**: when Clarabel reports the QP primal infeasible, the
 //!    feasibility QP `min 1/2 ||r||^2 + zeta/2 d'Dd` s.t. `c + J d - r` within the row bounds
@@ -49,7 +51,8 @@
 //! 6. **Termination** (`termination.rs`) on the scaled KKT error (IPOPT-style): with
 //!    `s_d = max(100, (||lambda||_1 + ||z||_1)/(n+m)) / 100`,
 //!    primal `= max_i viol_i(c)`, dual `= ||grad f + J'lambda + z||_inf / s_d`,
-//!    complementarity `= max |multiplier * slack| / s_d`; converged when all three are below
+//!    complementarity `= max |multiplier * slack| / s_d` (a multiplier on a side without a
+//!    bound counts with its own size); converged when all three are below
 //!    `tol` (1e-6) and the unscaled violation is below `constr_viol_tol`. The QP multipliers
 //!    are also tried as estimates at `x_k`. `Acceptable` after `acceptable_iter` iterations at
 //!    `acceptable_tol`, or when the solve has to stop early at that level.
