@@ -1,6 +1,6 @@
 //! Piece evaluation allocates nothing once its scratch exists (the collocation fill loop runs
-//! it per node and iterate). Counted with a global allocator wrapper; this binary holds only
-//! this test, so no other thread allocates while counting.
+//! it per node and iterate). Counted with a global allocator wrapper, per thread: the test
+//! harness's own threads may allocate at any time (seen once in CI: 4 foreign allocations).
 
 mod support;
 
@@ -12,9 +12,16 @@ use num_dual::{Dual2SVec64, DualSVec64};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Allocations are counted only on the thread that runs the checks.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.with(|c| c.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -56,6 +63,7 @@ fn check<T: hilltop_model::Scalar + 'static>(
 
 #[test]
 fn piece_evaluation_does_not_allocate() {
+    COUNTED.with(|c| c.set(true));
     let mut rng = support::Rng::new(1);
     for name in support::MODELS {
         let model = support::model(name);
