@@ -26,6 +26,9 @@ use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SupportedConeT, ZeroConeT,
 };
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::nlp::CscPattern;
 use crate::settings::QpLinearSolver;
 use crate::solution::QpStatus;
@@ -290,6 +293,10 @@ pub(crate) struct ClarabelQp {
     pub rebuild: bool,
     /// Tolerance of the next solve (applied with `update_settings`).
     tol: f64,
+    /// Checked by Clarabel after every interior-point iteration ([`Self::set_cancel_flag`]).
+    cancel: Option<Arc<AtomicBool>>,
+    /// Whether the built solver carries the cancel callback.
+    callback_set: bool,
 }
 
 impl ClarabelQp {
@@ -336,7 +343,16 @@ impl ClarabelQp {
             solver: None,
             rebuild: false,
             tol,
+            cancel: None,
+            callback_set: false,
         }
+    }
+
+    /// A flag Clarabel checks after every interior-point iteration: once set, the solve ends
+    /// with `CallbackTerminated` (a run stops within one iteration, not one QP).
+    pub fn set_cancel_flag(&mut self, flag: Arc<AtomicBool>) {
+        self.cancel = Some(flag);
+        self.callback_set = false;
     }
 
     /// Sets the gap and feasibility tolerance of the following solves.
@@ -372,6 +388,7 @@ impl ClarabelQp {
         .map_err(|e| e.to_string())?;
         self.solver = Some(solver);
         self.rebuild = false;
+        self.callback_set = false;
         Ok(())
     }
 
@@ -397,6 +414,13 @@ impl ClarabelQp {
             }
         }
         let s = self.solver.as_mut().expect("solver built");
+        if !self.callback_set
+            && let Some(flag) = &self.cancel
+        {
+            let flag = flag.clone();
+            s.set_termination_callback(move |_| flag.load(Ordering::Relaxed));
+            self.callback_set = true;
+        }
         s.solve();
         let sol = &s.solution;
         Ok(QpOutcome {

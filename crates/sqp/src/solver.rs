@@ -80,7 +80,7 @@ pub struct SqpSolver<N: Nlp> {
     pub(crate) nlp: N,
     pub(crate) settings: SqpSettings,
     observer: Option<Box<dyn SqpObserver + Send>>,
-    cancel: Option<Arc<AtomicBool>>,
+    pub(crate) cancel: Option<Arc<AtomicBool>>,
     pub(crate) n: usize,
     pub(crate) m: usize,
     pub(crate) raw: BoundInfo,
@@ -295,9 +295,11 @@ impl<N: Nlp> SqpSolver<N> {
         self.observer = None;
     }
 
-    /// A flag checked every iteration; setting it to true stops the solve with `UserStop`
-    /// (e.g. from a Ctrl-C handler).
+    /// A flag checked every iteration and after every interior-point iteration of a QP solve;
+    /// setting it to true stops the solve with `UserStop` at the current iterate (e.g. from a
+    /// Ctrl-C handler).
     pub fn set_cancel_flag(&mut self, flag: Arc<AtomicBool>) {
+        self.qp.set_cancel_flag(flag.clone());
         self.cancel = Some(flag);
     }
 

@@ -36,6 +36,9 @@ use crate::solution::{QpStatus, SqpStatus};
 use crate::solver::{Run, SqpSolver};
 use crate::sparse::{SymFactor, all_finite, dot, inf_norm, j_mul, sym_mul};
 
+/// Status message of a solve cancelled during a QP solve (the iterate before the QP is kept).
+const CANCELLED_IN_QP: &str = "cancelled through the cancel flag (during a QP solve)";
+
 /// Outcome of one active-set (face) solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[allow(dead_code)]
@@ -343,6 +346,9 @@ impl<N: Nlp> SqpSolver<N> {
             qp_iterations += out.iterations as usize;
             run.last_qp = Some(out.status);
             let ok = match out.status {
+                QpStatus::CallbackTerminated => {
+                    return Err(StepError::Stop(SqpStatus::UserStop, CANCELLED_IN_QP.into()));
+                }
                 QpStatus::Solved | QpStatus::AlmostSolved => true,
                 QpStatus::MaxIterations | QpStatus::InsufficientProgress | QpStatus::MaxTime => {
                     out.r_prim < 1e-8 && out.r_dual < 1e-8
@@ -1052,13 +1058,17 @@ impl<N: Nlp> SqpSolver<N> {
                 colptr: (0..=nv).collect(),
                 rowval: (0..nv).collect(),
             };
-            self.feas = Some(ClarabelQp::new(
+            let mut qp = ClarabelQp::new(
                 self.feas_layout.clone(),
                 &diag,
                 self.settings.qp_max_iter,
                 self.settings.qp_tol,
                 self.settings.qp_linear_solver,
-            ));
+            );
+            if let Some(flag) = &self.cancel {
+                qp.set_cancel_flag(flag.clone());
+            }
+            self.feas = Some(qp);
         }
         // Marquardt scaling: the damping of d_j is zeta times column j's squared norm (floored
         // at 1e-8 of the largest), so the step is invariant to the variables' units.
@@ -1094,6 +1104,9 @@ impl<N: Nlp> SqpSolver<N> {
             run.st.qp_setups += out.setup as usize;
             run.st.qp_iterations += out.iterations as usize;
             run.last_qp = Some(out.status);
+            if out.status == QpStatus::CallbackTerminated {
+                return Err((SqpStatus::UserStop, CANCELLED_IN_QP.into()));
+            }
             let ok = matches!(out.status, QpStatus::Solved | QpStatus::AlmostSolved)
                 && qp.x().len() == n + m
                 && all_finite(qp.x());

@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use common::scalable::ChainedRosenbrock;
 use common::{DenseNlp, INF, kkt_check};
 use hilltop_sqp::{
-    HessianStrategy, IterationInfo, IterationPrinter, Multipliers, QpLinearSolver, SqpError,
-    SqpSettings, SqpSolver, SqpStatus,
+    CscPattern, EvalError, HessianStrategy, IterationInfo, IterationPrinter, Multipliers, Nlp,
+    QpLinearSolver, SqpError, SqpSettings, SqpSolver, SqpStatus,
 };
 use num_dual::DualNum;
 
@@ -505,4 +505,80 @@ fn unconstrained_without_bounds() {
         "{:?}",
         sol.x
     );
+}
+
+/// Delegates to an NLP and sets a flag when the Hessian is first evaluated, i.e. after the
+/// iteration's checkpoint and just before its QP.
+struct FlagAtHessian<N> {
+    inner: N,
+    flag: Arc<AtomicBool>,
+}
+
+impl<N: Nlp> Nlp for FlagAtHessian<N> {
+    fn num_variables(&self) -> usize {
+        self.inner.num_variables()
+    }
+    fn num_constraints(&self) -> usize {
+        self.inner.num_constraints()
+    }
+    fn variable_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        self.inner.variable_bounds(l, u)
+    }
+    fn constraint_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        self.inner.constraint_bounds(l, u)
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.inner.objective(x)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.gradient(x, g)
+    }
+    fn constraints(&mut self, x: &[f64], c: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.constraints(x, c)
+    }
+    fn jacobian_pattern(&self) -> CscPattern {
+        self.inner.jacobian_pattern()
+    }
+    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.jacobian_values(x, v)
+    }
+    fn hessian_pattern(&self) -> CscPattern {
+        self.inner.hessian_pattern()
+    }
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.flag.store(true, Ordering::Relaxed);
+        self.inner.hessian_values(x, sigma, lambda, v)
+    }
+}
+
+#[test]
+fn cancel_flag_stops_inside_a_qp_solve() {
+    // Set between the iteration's checkpoint and its QP: only Clarabel's per-iteration
+    // callback can see it before the QP ends (without it the solve would stop one iteration
+    // later, at the next checkpoint, with the checkpoint's message).
+    let flag = Arc::new(AtomicBool::new(false));
+    let nlp = FlagAtHessian {
+        inner: hs071(),
+        flag: flag.clone(),
+    };
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    s.set_cancel_flag(flag.clone());
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::UserStop);
+    assert!(
+        sol.diagnostics.message.contains("during a QP solve"),
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(sol.stats.qp_iterations <= 1, "{}", sol.stats.qp_iterations);
+    // The returned point is the start (projected), not a partial QP step.
+    for (a, b) in sol.x.iter().zip(HS071_X0.iter()) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
 }
