@@ -291,6 +291,9 @@ pub(crate) struct ClarabelQp {
     solver: Option<DefaultSolver<f64>>,
     /// Force a rebuild (fresh equilibration) at the next solve.
     pub rebuild: bool,
+    /// Iterative refinement of the KKT solves from the next build on (set after a failed
+    /// solve; off by default, see [`ClarabelQp::new`]).
+    pub refine: bool,
     /// Tolerance of the next solve (applied with `update_settings`).
     tol: f64,
     /// Checked by Clarabel after every interior-point iteration ([`Self::set_cancel_flag`]).
@@ -326,6 +329,11 @@ impl ClarabelQp {
             // faer otherwise uses rayon's global pool (all cores): single-threaded was as fast
             // on gait2d (2 cores) and keeps results independent of the machine's core count.
             max_threads: 1,
+            // No iterative refinement of the KKT solves: on gait2d_track and arm26_reach it
+            // cost 25-30 % of the CPU time (one or two extra triangular solves per solve)
+            // with the same SQP and QP iteration counts. A QP that fails is rebuilt with it
+            // (`refine`), so only hard systems pay for it.
+            iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
         set_tolerances(&mut settings, tol);
@@ -342,6 +350,7 @@ impl ClarabelQp {
             settings,
             solver: None,
             rebuild: false,
+            refine: false,
             tol,
             cancel: None,
             callback_set: false,
@@ -377,6 +386,7 @@ impl ClarabelQp {
             self.a.clone(),
         );
         set_tolerances(&mut self.settings, self.tol);
+        self.settings.iterative_refinement_enable = self.refine;
         let solver = DefaultSolver::new(
             &p,
             &self.q,

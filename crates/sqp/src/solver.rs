@@ -528,12 +528,15 @@ impl<N: Nlp> SqpSolver<N> {
         self.hess.reset(&self.settings);
         self.hess.exact_allowed = false;
         self.act.forget();
+        self.act.failures = 0;
         if let Some(a) = self.active.as_mut() {
             a.factored = false;
         }
         self.qp.rebuild = true;
+        self.qp.refine = false;
         if let Some(f) = self.feas.as_mut() {
             f.rebuild = true;
+            f.refine = false;
         }
         if let Err(e) = self.initialize(multipliers, &mut run) {
             run.diag.message = format!("evaluation at the starting point failed: {e}");

@@ -44,8 +44,8 @@ const CANCELLED_IN_QP: &str = "cancelled through the cancel flag (during a QP so
 #[allow(dead_code)]
 enum FaceSolve {
     Ok,
-    /// Active row `i` has no free variable left and does not hold.
-    Release(usize),
+    /// Active rows with no free variable left do not hold (listed in `ActiveSet::release`).
+    Release,
     Failed,
 }
 
@@ -89,6 +89,10 @@ pub(crate) struct Activity {
     pub ca: Vec<i8>,
     /// Predicted from a QP (not only equalities and fixed variables).
     pub known: bool,
+    /// Active-set solves rejected in a row: after two, one is tried only every fourth
+    /// iteration (on gait2d the predicted face never held and its factorizations cost 12 %
+    /// of the solve time; on pendulum and hanging_mass it answers every late iteration).
+    pub failures: usize,
 }
 
 impl Activity {
@@ -106,6 +110,7 @@ impl Activity {
             xa,
             ca,
             known: false,
+            failures: 0,
         }
     }
 
@@ -146,6 +151,8 @@ pub(crate) struct ActiveSet {
     sol0: Vec<f64>,
     /// Active rows with no free variable on the current face.
     empty: Vec<bool>,
+    /// Active rows without a free variable that do not hold (released together).
+    release: Vec<usize>,
     /// The last factorization is valid for the current P, J and active set (SOC re-solves).
     pub factored: bool,
 }
@@ -199,6 +206,7 @@ impl ActiveSet {
             res: vec![0.0; n + m],
             sol0: vec![0.0; n + m],
             empty: vec![false; m],
+            release: Vec::with_capacity(m),
             factored: false,
         }
     }
@@ -395,6 +403,7 @@ impl<N: Nlp> SqpSolver<N> {
                     // Fresh equilibration from the current data, same Hessian.
                     rebuilt = true;
                     self.qp.rebuild = true;
+                    self.qp.refine = true;
                 } else {
                     min_delta = if min_delta == 0.0 {
                         self.settings
@@ -474,6 +483,9 @@ impl<N: Nlp> SqpSolver<N> {
         if !(self.settings.qp_active_set && self.act.known) {
             return None;
         }
+        if self.act.failures >= 2 && run.iter % 4 != 0 {
+            return None;
+        }
         let exact = cur.delta == 0.0 && !cur.clipped && cur.sigma == 0.0;
         let models: &[FaceModel] = if exact || !self.hess.exact_allowed {
             &[FaceModel::Convex]
@@ -495,9 +507,11 @@ impl<N: Nlp> SqpSolver<N> {
                 if model == FaceModel::Convex {
                     run.info.augmentation = cur.rho;
                 }
+                self.act.failures = 0;
                 return Some(step);
             }
         }
+        self.act.failures += 1;
         self.act.xa.copy_from_slice(&self.w.xa_keep);
         self.act.ca.copy_from_slice(&self.w.ca_keep);
         None
@@ -667,10 +681,17 @@ impl<N: Nlp> SqpSolver<N> {
             }
             match self.face_solve(run, false) {
                 FaceSolve::Ok => {}
-                FaceSolve::Release(i) => {
-                    // An active row whose variables are all held at bounds cannot hold:
-                    // release the one with the smallest bound multiplier.
-                    if !self.release_in_row(i) {
+                FaceSolve::Release => {
+                    // Active rows whose variables are all held at bounds cannot hold: in each,
+                    // release the variable with the smallest bound multiplier.
+                    let rows =
+                        std::mem::take(&mut self.active.as_mut().expect("active set").release);
+                    let mut ok = true;
+                    for &i in &rows {
+                        ok &= self.release_in_row(i);
+                    }
+                    self.active.as_mut().expect("active set").release = rows;
+                    if !ok {
                         return None;
                     }
                     continue;
@@ -781,6 +802,26 @@ impl<N: Nlp> SqpSolver<N> {
             // does), which keeps it stable in any pivot order; iterative refinement against
             // the unregularized matrix removes its effect, and fails (a degenerate face) when
             // the active rows are (nearly) dependent.
+            // Active rows left without a free variable must hold at the known bound steps;
+            // those that do not are released together, before paying for a factorization.
+            if !soc {
+                j_mul(&self.jp, &self.w.jv, dfix, &mut a.res[n..]);
+                a.release.clear();
+                for i in 0..m {
+                    if a.empty[i] && ca[i] != 0 {
+                        let t = if ca[i] == 1 { sb.cu[i] } else { sb.cl[i] };
+                        let r = t - self.w.cq[i] - a.res[n + i];
+                        if r.abs() > PRIMAL_TOL * (1.0 + sb.cl[i].abs().min(sb.cu[i].abs())) {
+                            a.release.push(i);
+                        }
+                    }
+                }
+                if !a.release.is_empty() {
+                    a.factored = false;
+                    run.st.qp_time += t.elapsed();
+                    return FaceSolve::Release;
+                }
+            }
             a.fvals.copy_from_slice(&a.vals);
             for i in 0..m {
                 if ca[i] != 0 && !a.empty[i] {
@@ -813,12 +854,9 @@ impl<N: Nlp> SqpSolver<N> {
             };
             if a.empty[i] && ca[i] != 0 {
                 if r.abs() > PRIMAL_TOL * (1.0 + sb.cl[i].abs().min(sb.cu[i].abs())) {
+                    // Only a second-order correction (same face, kept factorization) gets here.
                     run.st.qp_time += t.elapsed();
-                    return if soc {
-                        FaceSolve::Failed
-                    } else {
-                        FaceSolve::Release(i)
-                    };
+                    return FaceSolve::Failed;
                 }
                 a.rhs[n + i] = 0.0;
             } else {
@@ -1124,6 +1162,7 @@ impl<N: Nlp> SqpSolver<N> {
             }
             rebuilt = true;
             qp.rebuild = true;
+            qp.refine = true;
         }
         let sol = qp.x();
         self.w.d.copy_from_slice(&sol[..n]);
