@@ -483,7 +483,7 @@ impl<N: Nlp> SqpSolver<N> {
         if !(self.settings.qp_active_set && self.act.known) {
             return None;
         }
-        if self.act.failures >= 2 && run.iter % 4 != 0 {
+        if self.act.failures >= 2 && !run.iter.is_multiple_of(4) {
             return None;
         }
         let exact = cur.delta == 0.0 && !cur.clipped && cur.sigma == 0.0;
