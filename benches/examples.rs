@@ -11,8 +11,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use hilltop::problem::load;
-use hilltop::solve::{RunOptions, run_stages, status_name};
+use hilltop_problem::load;
+use hilltop_problem::solve::{RunOptions, run_stages, status_name};
 
 #[path = "support/ipopt_columns.rs"]
 mod ipopt_columns;

@@ -5,9 +5,9 @@ use std::fmt::Write as _;
 use anyhow::Result;
 use hilltop_collocation::{CollocationNlp, Duration};
 
-use crate::exit::Failure;
-use crate::problem::schema::GoalKind;
-use crate::problem::{Diagnostic, GoalDetail, Problem, build_ocp};
+use hilltop_problem::exit::Failure;
+use hilltop_problem::schema::GoalKind;
+use hilltop_problem::{Diagnostic, GoalDetail, Problem, build_ocp};
 
 /// The summary `check` prints (also used by tests): problem, model, phases, goals, and per
 /// stage the NLP's variables, constraints and nonzeros.

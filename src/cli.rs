@@ -1,12 +1,11 @@
-//! The command line (clap derive). Each subcommand is one variant of [`Command`]; later issues add
-//! `simulate` and `fit`. Exit codes: see [`crate::exit`].
+//! The command line's types (clap derive): each subcommand is one variant of [`Command`];
+//! [`crate::commands::run`] runs them. Exit codes: see [`crate::exit`].
 
 use std::path::PathBuf;
 
-use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
-
-use crate::curves::{CurveInputs, write_curves};
+use hilltop_problem::simulate::Method;
+use hilltop_sim::Interpolation;
 
 /// Hilltop: direct-collocation trajectory optimization for Hill-muscle-driven planar models.
 #[derive(Debug, Parser)]
@@ -97,7 +96,7 @@ pub struct SimulateArgs {
     pub out: Option<PathBuf>,
     /// Integrator.
     #[arg(long, value_enum, default_value = "radau5")]
-    pub integrator: crate::simulate::Method,
+    pub integrator: MethodArg,
     /// Relative tolerance (default 1e-6).
     #[arg(long, value_name = "TOL", value_parser = positive)]
     pub rtol: Option<f64>,
@@ -113,7 +112,7 @@ pub struct SimulateArgs {
     /// Interpolation of the controls (default: linear for a table; for a solution the
     /// scheme's: zero-order hold for backward Euler and midpoint, linear for trapezoidal).
     #[arg(long, value_enum)]
-    pub interpolation: Option<crate::simulate::InterpolationArg>,
+    pub interpolation: Option<InterpolationArg>,
     /// Print only errors.
     #[arg(short, long)]
     pub quiet: bool,
@@ -137,88 +136,42 @@ pub struct CurvesArgs {
     pub list_muscles: bool,
 }
 
-/// Run a parsed command line.
-pub fn run(cli: Cli) -> Result<()> {
-    match cli.command {
-        Command::Check(args) => check(args),
-        Command::Solve(args) => solve(args),
-        Command::Simulate(args) => crate::simulate::run_command(&args),
-        Command::Curves(args) => curves(args),
-        Command::Fit(a) => crate::fit::run_command(
-            a.file.as_deref(),
-            a.out.as_deref(),
-            a.quiet,
-            a.synthesize.as_deref(),
-        ),
-    }
+/// Integrator choice on the command line.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Explicit Dormand-Prince 5(4).
+    Dopri5,
+    /// Implicit Radau IIA order 5 (stiff tendons).
+    #[default]
+    Radau5,
 }
 
-fn check(args: CheckArgs) -> Result<()> {
-    let p = crate::problem::load(&args.file).map_err(crate::exit::Failure::from)?;
-    let s = crate::check::summary(&p)?;
-    println!("hilltop check: {} is valid", args.file.display());
-    print!("{s}");
-    Ok(())
-}
-
-fn solve(args: SolveArgs) -> Result<()> {
-    let t0 = std::time::Instant::now();
-    let p = crate::problem::load(&args.file).map_err(crate::exit::Failure::from)?;
-    let guess = match &args.guess {
-        Some(g) => Some(crate::solve::read_guess_file(g)?),
-        None => None,
-    };
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::solve::default_out_dir(&p));
-    crate::signal::install();
-    let opts = crate::solve::RunOptions {
-        verbose: !args.quiet,
-    };
-    let r = crate::solve::run_stages(&p, guess.as_ref(), &opts)?;
-    let total = t0.elapsed();
-    let files = crate::solve::write_outputs(&p, &r, &dir, total)?;
-    crate::solve::print_summary(&p, &r, &dir, &files, total);
-    match crate::solve::exit_code(&p, &r) {
-        crate::exit::SUCCESS => Ok(()),
-        crate::exit::INTERRUPTED => Err(crate::exit::Failure::Interrupted(format!(
-            "interrupted; the current iterate is in {} (marked `interrupted`)",
-            dir.display()
-        ))
-        .into()),
-        _ => Err(crate::exit::Failure::Solver(format!(
-            "the solver did not converge ({}: {}); the last iterate is in {} (marked `failed`)",
-            crate::solve::status_name(&r.last().status),
-            r.last().diagnostics.message,
-            dir.display()
-        ))
-        .into()),
-    }
-}
-
-fn curves(args: CurvesArgs) -> Result<()> {
-    if args.list_muscles {
-        for name in hilltop_muscle::library::names() {
-            println!("{name}");
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Dopri5 => Method::Dopri5,
+            MethodArg::Radau5 => Method::Radau5,
         }
-        return Ok(());
     }
-    let Some(out) = args.out else {
-        anyhow::bail!("--out DIR is required");
-    };
-    let inputs = CurveInputs::from_args(args.muscle.as_deref(), args.params.as_deref())?;
-    let files = write_curves(&out, &inputs)?;
-    println!(
-        "hilltop curves ({}): wrote {} files to {}",
-        inputs.label,
-        files.len(),
-        out.display()
-    );
-    for f in files {
-        println!("  {}", f.display());
+}
+
+/// Interpolation of a controls table on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum InterpolationArg {
+    /// Piecewise linear between samples.
+    Linear,
+    /// Sample k's value held on `[t_k, t_(k+1))`.
+    #[value(name = "zero-order-hold", alias = "zoh")]
+    ZeroOrderHold,
+}
+
+impl From<InterpolationArg> for Interpolation {
+    fn from(i: InterpolationArg) -> Self {
+        match i {
+            InterpolationArg::Linear => Interpolation::Linear,
+            InterpolationArg::ZeroOrderHold => Interpolation::ZeroOrderHold,
+        }
     }
-    Ok(())
 }
 
 /// A finite number > 0 (tolerances, intervals): refused on the command line, not later.

@@ -1,17 +1,11 @@
 //! Hilltop: direct-collocation trajectory optimization for Hill-muscle-driven planar models.
-//! This library is the facade behind the `hilltop` command line: the CLI ([`cli`]), problem
-//! files ([`problem`]), the commands ([`curves`], [`check`], [`solve`]), and reusable writers
-//! ([`output`] for CSV and atomic files, [`sto`] for OpenSim storage files, [`plot`] for SVG).
+//! This package is the `hilltop` command line: its types ([`cli`]), the handlers that call
+//! hilltop-problem and hilltop-fit and print ([`commands`], [`check`]), exit codes ([`exit`])
+//! and stop signals ([`signal`]). The libraries are `hilltop_problem` (problem files, solving,
+//! simulation, writers) and `hilltop_fit` (fit files, fitting, statistics, reports).
 
 pub mod check;
 pub mod cli;
-pub mod curves;
+pub mod commands;
 pub mod exit;
-pub mod fit;
-pub mod output;
-pub mod plot;
-pub mod problem;
 pub mod signal;
-pub mod simulate;
-pub mod solve;
-pub mod sto;

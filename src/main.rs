@@ -6,7 +6,7 @@ use clap::Parser;
 fn main() -> std::process::ExitCode {
     quiet_on_closed_stdout();
     let cli = hilltop::cli::Cli::parse();
-    match hilltop::cli::run(cli) {
+    match hilltop::commands::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

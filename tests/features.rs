@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
-use hilltop::problem::{build_ocp, from_text, load};
 use hilltop_collocation::{
     CheckSettings, CollocationNlp, Scheme, Transcription, check_derivatives, random_point,
 };
+use hilltop_problem::{build_ocp, from_text, load};
 
 fn problems() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
@@ -253,7 +253,7 @@ fn muscle_overrides_library_and_formalism_reach_the_muscles() {
     let err = from_text(&builtin, "o.toml", &problems()).unwrap_err();
     assert!(err.message.contains("built-in test"), "{err}");
     assert!(err.message.contains("muscle `muscle1`"), "{err}");
-    let model = hilltop::problem::resolve::resolve_model_only(&text, &problems()).unwrap();
+    let model = hilltop_problem::resolve::resolve_model_only(&text, &problems()).unwrap();
     let m = &model.muscles;
     assert_eq!(m[0].params.f_max, 1234.0);
     assert_eq!(m[0].params.tau_act, Some(0.02));

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use hilltop::fit;
+use hilltop_fit as fit;
 use hilltop_muscle::MuscleParams;
 
 #[test]

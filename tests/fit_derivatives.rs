@@ -4,8 +4,8 @@
 
 use std::sync::Arc;
 
-use hilltop::fit::{self, terms};
 use hilltop_collocation::{CheckSettings, CollocationNlp, check_derivatives};
+use hilltop_fit::{self as fit, terms};
 
 #[test]
 fn fit_nlp_derivatives_match_finite_differences() {

@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use hilltop::fit;
-use hilltop::problem::Diagnostic;
+use hilltop_fit as fit;
+use hilltop_problem::Diagnostic;
 
 const HEAD: &str = r#"
 [[muscle]]

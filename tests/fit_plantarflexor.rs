@@ -1,7 +1,7 @@
 //! The real plantar-flexor fit (problems/fit_plantarflexor.toml: one participant's MVCs at 9
 //! ankle angles, repetition 1 fitted, repetition 2 predicted) converges to plausible values.
 
-use hilltop::fit;
+use hilltop_fit as fit;
 
 /// References: the library values the fit starts from (soleus + gastrocnemius, F_o = 7637 N,
 /// L_o 0.05-0.06 m, L_u 0.25 m for the soleus; gait10dof18musc) for plausibility, and the

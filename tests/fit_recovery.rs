@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use hilltop::fit::{self, synth};
+use hilltop_fit::{self as fit, synth};
 
 fn problem(extra: &str) -> fit::FitProblem {
     from_text(std::fs::read_to_string("problems/fit_synthetic.toml").unwrap() + extra)
@@ -95,7 +95,7 @@ fn flags_f_max_and_moment_arm_scale_as_poorly_identifiable() {
     assert!(v[i].abs() > 0.2 && v[j].abs() > 0.2, "direction {v:?}");
     assert!(*l < 1e-4, "smallest relative eigenvalue {l}");
     // and it is in summary.json
-    let js = hilltop::fit::report::summary_json(&p, &r);
+    let js = hilltop_fit::report::summary_json(&p, &r);
     let ws = js["warnings"].as_array().unwrap();
     assert!(
         ws.iter()

@@ -2,7 +2,7 @@
 //! example problems (deleted ranges, inserted TOML fragments, duplicated or swapped lines,
 //! numbers replaced by edge values). Every input must load or give a diagnostic; a panic fails
 //! the test. This is the same function the cargo-fuzz target `fuzz/fuzz_targets/load_problem.rs`
-//! drives (`hilltop::problem::fuzz_one`), so it runs on stable in `cargo test`.
+//! drives (`hilltop_problem::fuzz_one`), so it runs on stable in `cargo test`.
 
 use std::path::{Path, PathBuf};
 
@@ -173,20 +173,20 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic(data in proptest::collection::vec(any::<u8>(), 0..400)) {
-        hilltop::problem::fuzz_one(&data, &problems());
+        hilltop_problem::fuzz_one(&data, &problems());
     }
 
     #[test]
     fn mutated_examples_never_panic(which in 0usize..2, ops in proptest::collection::vec(op(), 1..6)) {
         let text = &examples()[which];
         let data = apply(text, &ops);
-        hilltop::problem::fuzz_one(&data, &problems());
+        hilltop_problem::fuzz_one(&data, &problems());
     }
 }
 
 #[test]
 fn unmutated_examples_load() {
     for t in examples() {
-        assert!(hilltop::problem::fuzz_one(t.as_bytes(), &problems()));
+        assert!(hilltop_problem::fuzz_one(t.as_bytes(), &problems()));
     }
 }

@@ -250,7 +250,11 @@ fn cli_output_and_files_match_the_goldens() {
     for case in CASES {
         let out = tmp.path().join(case.name);
         let out_s = out.display().to_string();
-        let args: Vec<String> = case.args.iter().map(|a| a.replace("{OUT}", &out_s)).collect();
+        let args: Vec<String> = case
+            .args
+            .iter()
+            .map(|a| a.replace("{OUT}", &out_s))
+            .collect();
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let (code, stdout, stderr) = hilltop(&refs, &root());
         let head = format!(
@@ -259,12 +263,24 @@ fn cli_output_and_files_match_the_goldens() {
             normalize(&stderr, &out)
         );
         let n = case.numbers;
-        check(&format!("{}/run.txt", case.name), &head, n, bless, &mut failures);
+        check(
+            &format!("{}/run.txt", case.name),
+            &head,
+            n,
+            bless,
+            &mut failures,
+        );
         for f in case.files {
             let text = std::fs::read_to_string(out.join(f))
                 .unwrap_or_else(|e| panic!("{}: {f}: {e}", case.name));
             let text = normalize(&text, &out);
-            check(&format!("{}/{f}", case.name), &text, n, bless, &mut failures);
+            check(
+                &format!("{}/{f}", case.name),
+                &text,
+                n,
+                bless,
+                &mut failures,
+            );
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -18,10 +18,10 @@
 mod common;
 use common::root;
 
-use hilltop::problem::{Problem, Stage, build_guess, build_ocp, load};
-use hilltop::solve::{RunOptions, run_stages, status_name};
 use hilltop_collocation::{CollocationNlp, Scheme, Transcription};
 use hilltop_ipopt::{DerivativeCheck, Ipopt, IpoptSettings, IpoptStatus, library_or_skip};
+use hilltop_problem::solve::{RunOptions, run_stages, status_name};
+use hilltop_problem::{Problem, Stage, build_guess, build_ocp, load};
 
 /// `problems/<name>.toml` with its one stage replaced by `scheme` on `intervals` intervals (file
 /// settings).

@@ -6,9 +6,9 @@
 mod common;
 use common::root;
 
-use hilltop::problem::{Problem, load};
-use hilltop::solve::{RunOptions, run_stages};
-use hilltop::sto::{DataTable, parse_table, read_trajectory, write_trajectory};
+use hilltop_problem::solve::{RunOptions, run_stages};
+use hilltop_problem::sto::{DataTable, parse_table, read_trajectory, write_trajectory};
+use hilltop_problem::{Problem, load};
 use hilltop_sqp::SqpStatus;
 
 /// The reference objective recorded in `tests/reference/<name>.json` (a copy of the reference

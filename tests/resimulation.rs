@@ -10,10 +10,10 @@
 mod common;
 use common::root;
 
-use hilltop::problem::{Problem, load};
-use hilltop::simulate::{ResimulationReport, resimulation_check, resimulation_settings};
-use hilltop::solve::{RunOptions, run_stages};
 use hilltop_collocation::{Scheme, Transcription};
+use hilltop_problem::simulate::{ResimulationReport, resimulation_check, resimulation_settings};
+use hilltop_problem::solve::{RunOptions, run_stages};
+use hilltop_problem::{Problem, load};
 
 /// `problems/pendulum.toml` (its guess puts the fibers at static equilibrium; from `l = 1`
 /// hilltop-sqp stalls, see hilltop-collocation's `tests/solve.rs`).

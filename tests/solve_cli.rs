@@ -8,11 +8,11 @@ use std::process::{Command, Stdio};
 mod common;
 use common::{hilltop, root};
 
-use hilltop::problem::{build_guess, build_ocp, load};
-use hilltop::solve::{RunOptions, run_stages};
-use hilltop::sto::{parse_table, read_trajectory};
 use hilltop_collocation::models::{HangingMass, Pendulum};
 use hilltop_collocation::{Scheme, Transcription};
+use hilltop_problem::solve::{RunOptions, run_stages};
+use hilltop_problem::sto::{parse_table, read_trajectory};
+use hilltop_problem::{build_guess, build_ocp, load};
 
 /// A copy of an example problem next to the real `models/` folder, with some lines replaced.
 fn variant(dir: &Path, example: &str, edits: &[(&str, &str)], extra: &str) -> PathBuf {
@@ -78,7 +78,7 @@ fn check_lists_every_variable_name() {
 }
 
 /// Loads `file` with `[model] dynamics = "builtin"` (hilltop-collocation's hand-written model).
-fn load_builtin(file: &str) -> hilltop::problem::Problem {
+fn load_builtin(file: &str) -> hilltop_problem::Problem {
     let dir = tempfile::tempdir().unwrap();
     let name = Path::new(file)
         .file_name()

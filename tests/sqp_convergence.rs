@@ -5,9 +5,9 @@
 mod common;
 use common::root;
 
-use hilltop::problem::{Problem, Stage, load};
-use hilltop::solve::{RunOptions, run_stages};
 use hilltop_collocation::{Scheme, Transcription};
+use hilltop_problem::solve::{RunOptions, run_stages};
+use hilltop_problem::{Problem, Stage, load};
 use hilltop_sqp::SqpStatus;
 
 fn problem(name: &str) -> Problem {
@@ -55,7 +55,7 @@ fn hanging_mass_from_the_plain_guess_reaches_the_same_optimum() {
         let mut runs = Vec::new();
         for t in [&text, &plain_text] {
             let mut p =
-                hilltop::problem::from_text(t, "hanging_mass.toml", &root().join("problems"))
+                hilltop_problem::from_text(t, "hanging_mass.toml", &root().join("problems"))
                     .unwrap();
             let settings = p.stages[0].settings.clone();
             p.stages = vec![Stage {

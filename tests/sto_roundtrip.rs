@@ -1,12 +1,12 @@
-//! `solution.sto` round trip: a trajectory written by `hilltop::sto::write_trajectory` and read
+//! `solution.sto` round trip: a trajectory written by `hilltop_problem::sto::write_trajectory` and read
 //! back by `read_trajectory` is identical (every f64 bit), for every scheme, including awkward
 //! magnitudes; and `solve` writes files that read back into the trajectory of its own CSV.
 
 use std::path::Path;
 
-use hilltop::problem::{build_guess, build_ocp, load};
-use hilltop::sto::{parse_table, read_trajectory, write_trajectory};
 use hilltop_collocation::{CollocationNlp, Scheme, Transcription};
+use hilltop_problem::sto::{parse_table, read_trajectory, write_trajectory};
+use hilltop_problem::{build_guess, build_ocp, load};
 
 /// Deterministic pseudo-random numbers (xorshift), spread over many magnitudes.
 struct Rng(u64);

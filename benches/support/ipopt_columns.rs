@@ -9,10 +9,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use hilltop::problem::{Problem, Stage, build_guess, build_ocp, load};
-use hilltop::solve::{RunOptions, run_stages, status_name};
 use hilltop_collocation::{CollocationNlp, Scheme, Transcription};
 use hilltop_ipopt::{IpoptSettings, IpoptStatus};
+use hilltop_problem::solve::{RunOptions, run_stages, status_name};
+use hilltop_problem::{Problem, Stage, build_guess, build_ocp, load};
 
 /// One IPOPT run of a problem (all its stages, each from the previous stage's IPOPT solution,
 /// as `run_stages` chains Hilltop's).

@@ -10,5 +10,5 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    hilltop::problem::fuzz_one(data, Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../problems")));
+    hilltop_problem::fuzz_one(data, Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../problems")));
 });

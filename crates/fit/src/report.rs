@@ -7,11 +7,11 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use hilltop_problem::error::{Context, Result};
 use serde_json::json;
 
-use crate::output::write_atomic;
-use crate::plot::{Dash, Figure, Legend, Panel, Series};
+use hilltop_problem::output::write_atomic;
+use hilltop_problem::plot::{Dash, Figure, Legend, Panel, Series};
 
 use super::schema::Role;
 use super::{FitProblem, FitResult, TrialResult};

@@ -1,12 +1,13 @@
-//! `hilltop solve`: run a problem's continuation stages with hilltop-sqp, print the iteration
-//! table and a summary, and write the outputs (see [`write_outputs`]).
+//! Solving a problem: run its continuation stages with hilltop-sqp ([`run_stages`]), and write
+//! the outputs ([`write_outputs`]: solution.sto, solution.csv, SVG plots, summary.json).
 
 use std::fs;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
 use hilltop_collocation::{CollocationNlp, NlpSizes, Scheme, Trajectory, Transcription};
 use hilltop_sqp::{
     Diagnostics, IterationInfo, IterationPrinter, KktResiduals, SqpObserver, SqpSettings,
@@ -14,18 +15,22 @@ use hilltop_sqp::{
 };
 use serde::Serialize;
 
+use crate::error::{Context, Result};
 use crate::exit::Failure;
+use crate::model::{activation_state, excitation_control, fiber_state, speed_state};
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::problem::model::{activation_state, excitation_control, fiber_state, speed_state};
-use crate::problem::{Diagnostic, Problem, build_guess, build_ocp};
 use crate::sto::{DataTable, write_trajectory};
+use crate::{Diagnostic, Problem, build_guess, build_ocp};
 
 /// Options of a run.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
     /// Print the iteration table to standard error.
     pub verbose: bool,
+    /// A stop request: when set (e.g. by a signal handler), the solver ends after its current
+    /// iteration and the run returns the iterate, marked interrupted.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// One stage's outcome.
@@ -137,7 +142,11 @@ pub fn run_stages(
     let mut stages: Vec<StageResult> = Vec::new();
     let mut interrupted = false;
     for (k, st) in p.stages.iter().enumerate() {
-        if crate::signal::interrupted() {
+        if opts
+            .cancel
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+        {
             interrupted = true;
             break;
         }
@@ -150,7 +159,9 @@ pub fn run_stages(
         let sizes = nlp.sizes();
         let mut solver = SqpSolver::new(nlp, st.settings.clone())
             .map_err(|e| input_error(p, "the solver cannot be set up", e))?;
-        solver.set_cancel_flag(crate::signal::flag());
+        if let Some(flag) = &opts.cancel {
+            solver.set_cancel_flag(flag.clone());
+        }
         if opts.verbose {
             eprintln!(
                 "stage {}/{}: {} N = {} ({} variables, {} constraints, {} Jacobian and {} Hessian nonzeros)",
@@ -657,67 +668,4 @@ pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
 /// The default output directory: `out/<problem name>`.
 pub fn default_out_dir(p: &Problem) -> PathBuf {
     Path::new("out").join(sanitize(&p.name))
-}
-
-/// Prints the human summary of a run to standard output.
-pub fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total: Duration) {
-    let last = r.last();
-    println!(
-        "hilltop solve {}: {} after {} SQP iterations ({} QP iterations) in {:.3} s",
-        p.name,
-        if r.interrupted {
-            "interrupted".to_string()
-        } else {
-            status_name(&last.status)
-        },
-        r.stages.iter().map(|s| s.stats.iterations).sum::<usize>(),
-        r.stages
-            .iter()
-            .map(|s| s.stats.qp_iterations)
-            .sum::<usize>(),
-        total.as_secs_f64()
-    );
-    if !last.diagnostics.message.is_empty() {
-        println!("  {}", last.diagnostics.message);
-    }
-    println!(
-        "  objective {:.10e}   max constraint violation {:.2e}   KKT error {:.2e}",
-        last.objective, last.kkt.constraint_violation, last.kkt.overall
-    );
-    for g in &p.goals {
-        let v: f64 = last
-            .breakdown
-            .iter()
-            .filter(|(n, _)| *n == g.name)
-            .map(|(_, v)| v)
-            .sum();
-        println!("  goal {:<24} {:>16.10e}  (weight {})", g.name, v, g.weight);
-    }
-    if r.stages.len() > 1 || p.stages.len() > 1 {
-        for (k, s) in r.stages.iter().enumerate() {
-            println!(
-                "  stage {}/{}: {} N = {}: {} in {} iterations, objective {:.10e}",
-                k + 1,
-                p.stages.len(),
-                s.transcription.scheme.name(),
-                s.transcription.intervals,
-                status_name(&s.status),
-                s.stats.iterations,
-                s.objective
-            );
-        }
-    }
-    let s = &last.stats;
-    println!(
-        "  time: evaluation {:.3} s, QP {:.3} s, other {:.3} s",
-        s.eval_time.as_secs_f64(),
-        s.qp_time.as_secs_f64(),
-        s.other_time().as_secs_f64()
-    );
-    println!(
-        "  wrote {} files to {}: {}",
-        files.len(),
-        dir.display(),
-        files.join(", ")
-    );
 }

@@ -82,7 +82,7 @@ impl fmt::Display for KeyPath {
 /// Builds a [`KeyPath`] from segments: `key_key_path!["phase", 0, "duration"]`.
 macro_rules! key_path {
     ($($s:expr),* $(,)?) => {
-        $crate::problem::diag::KeyPath(vec![$($crate::problem::diag::Seg::from($s)),*])
+        $crate::diag::KeyPath(vec![$($crate::diag::Seg::from($s)),*])
     };
 }
 pub(crate) use key_path;

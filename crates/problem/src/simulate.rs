@@ -25,7 +25,6 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::{Duration as WallTime, Instant};
 
-use anyhow::{Context, Result};
 use hilltop_collocation::{Duration, Scheme, Trajectory};
 use hilltop_model::{
     InitialState, MuscleOutput, MusculoskeletalModel, SimulationResult, resimulate, simulate,
@@ -36,20 +35,21 @@ use hilltop_sim::{
 };
 use serde::Serialize;
 
+use crate::error::{Context, Result};
 use crate::exit::Failure;
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::problem::{Diagnostic, Problem};
 use crate::solve::RunResult;
 use crate::sto::{DataTable, VarRef, num, parse_table, read_trajectory};
+use crate::{Diagnostic, Problem};
 
 /// Relative tolerance of the re-simulation check (Radau5).
 pub const RESIMULATION_RTOL: f64 = 1e-8;
 /// Absolute tolerance of the re-simulation check (Radau5).
 pub const RESIMULATION_ATOL: f64 = 1e-8;
 
-/// Integrator choice on the command line.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+/// Integrator choice.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Explicit Dormand-Prince 5(4).
@@ -57,25 +57,6 @@ pub enum Method {
     /// Implicit Radau IIA order 5 (stiff tendons).
     #[default]
     Radau5,
-}
-
-/// Interpolation of a controls table on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum InterpolationArg {
-    /// Piecewise linear between samples.
-    Linear,
-    /// Sample k's value held on `[t_k, t_(k+1))`.
-    #[value(name = "zero-order-hold", alias = "zoh")]
-    ZeroOrderHold,
-}
-
-impl From<InterpolationArg> for Interpolation {
-    fn from(i: InterpolationArg) -> Self {
-        match i {
-            InterpolationArg::Linear => Interpolation::Linear,
-            InterpolationArg::ZeroOrderHold => Interpolation::ZeroOrderHold,
-        }
-    }
 }
 
 /// Where the controls come from.
@@ -135,7 +116,8 @@ pub fn tolerances(s: &IntegratorSettings) -> (f64, f64) {
     (one(r), one(a))
 }
 
-fn method_name(s: &IntegratorSettings) -> &'static str {
+/// The integrator's name in outputs (`dopri5`, `radau5`).
+pub fn method_name(s: &IntegratorSettings) -> &'static str {
     match s {
         IntegratorSettings::Dopri5(_) => "dopri5",
         IntegratorSettings::Radau5(_) => "radau5",
@@ -1129,68 +1111,4 @@ pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<Vec<S
     };
     write_files_and_summary(dir, &files, &summary)?;
     Ok(names)
-}
-
-/// `hilltop simulate`: load, simulate, write, print a summary. Exit codes: 3 for bad input, 4
-/// when the integration stops before the end time (outputs written, marked `failed`).
-pub fn run_command(args: &crate::cli::SimulateArgs) -> Result<()> {
-    let p = crate::problem::load(&args.file).map_err(Failure::from)?;
-    let controls = match (&args.controls, &args.from_solution) {
-        (Some(c), _) => ControlSource::Table(c.clone()),
-        (None, Some(d)) => ControlSource::Solution(d.clone()),
-        (None, None) => anyhow::bail!("expected --controls FILE or --from-solution DIR"),
-    };
-    let opts = SimulateOptions {
-        controls,
-        interpolation: args.interpolation.map(Interpolation::from),
-        method: args.integrator,
-        rtol: args.rtol,
-        atol: args.atol,
-        t_end: args.t_end,
-        dt: args.dt,
-    };
-    let run = run(&p, &opts)?;
-    let dir = args.out.clone().unwrap_or_else(|| {
-        let mut d = crate::solve::default_out_dir(&p).into_os_string();
-        d.push("_simulation");
-        PathBuf::from(d)
-    });
-    let files = write_outputs(&p, &run, &dir)?;
-    let r = &run.result;
-    if !args.quiet {
-        println!(
-            "hilltop simulate {}: {} ({}, t = {} .. {} s) in {:.3} s",
-            p.name,
-            r.status,
-            method_name(&run.settings),
-            r.times.first().copied().unwrap_or(f64::NAN),
-            r.t_final,
-            run.wall.as_secs_f64()
-        );
-        println!(
-            "  {} steps ({} accepted, {} rejected), {} rhs and {} Jacobian evaluations",
-            r.stats.steps,
-            r.stats.accepted,
-            r.stats.rejected,
-            r.stats.rhs_evals,
-            r.stats.jacobian_evals
-        );
-        println!(
-            "  wrote {} files to {}: {}",
-            files.len(),
-            dir.display(),
-            files.join(", ")
-        );
-    }
-    if success(&run) {
-        Ok(())
-    } else {
-        Err(Failure::Solver(format!(
-            "the simulation stopped early ({}); the states up to t = {} s are in {} (marked `failed`)",
-            r.status,
-            r.t_final,
-            dir.display()
-        ))
-        .into())
-    }
 }

@@ -7,7 +7,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, OutputError, Result, bail};
 use hilltop_muscle::{
     MuscleError, MuscleParams, activation, force_length, force_velocity, library, sec,
 };
@@ -127,19 +127,21 @@ pub fn parse_params(text: &str, origin: &str) -> Result<MuscleParams> {
                     .map(str::trim)
                     .filter(|k| !k.is_empty() && line_text.contains('='));
                 match key {
-                    Some(k) => anyhow::anyhow!("{origin}:{line}:{col}: field `{k}`: {msg}"),
-                    None => anyhow::anyhow!("{origin}:{line}:{col}: {msg}"),
+                    Some(k) => {
+                        OutputError::Message(format!("{origin}:{line}:{col}: field `{k}`: {msg}"))
+                    }
+                    None => OutputError::Message(format!("{origin}:{line}:{col}: {msg}")),
                 }
             }
-            None => anyhow::anyhow!("{origin}: {msg}"),
+            None => OutputError::Message(format!("{origin}: {msg}")),
         }
     })?;
     params.validate().map_err(|e| match &e {
         MuscleError::InvalidParameter { field, .. } => match key_line(text, field) {
-            Some(line) => anyhow::anyhow!("{origin}:{line}: field `{field}`: {e}"),
-            None => anyhow::anyhow!("{origin}: field `{field}` (default value): {e}"),
+            Some(line) => OutputError::Message(format!("{origin}:{line}: field `{field}`: {e}")),
+            None => OutputError::Message(format!("{origin}: field `{field}` (default value): {e}")),
         },
-        _ => anyhow::anyhow!("{origin}: {e}"),
+        _ => OutputError::Message(format!("{origin}: {e}")),
     })?;
     Ok(params)
 }

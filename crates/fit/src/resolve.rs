@@ -9,8 +9,8 @@ use hilltop_collocation::{Bounds, Scheme, Transcription};
 use hilltop_muscle::{Muscle, MuscleModel, MuscleParams, library};
 use serde::Deserialize;
 
-use crate::problem::Diagnostic;
-use crate::problem::diag::{KeyPath, Source, suggest};
+use hilltop_problem::Diagnostic;
+use hilltop_problem::diag::{KeyPath, Source, suggest};
 
 use super::data::{self, Samples};
 use super::schema::{ExcitationSpec, FitFile, Normalize, Onset, Role, SchemeSpec, SettingsSpec};
@@ -45,8 +45,8 @@ fn kp(segs: &[&dyn std::fmt::Display]) -> KeyPath {
             .map(|s| {
                 let t = s.to_string();
                 match t.parse::<usize>() {
-                    Ok(i) => crate::problem::diag::Seg::Index(i),
-                    Err(_) => crate::problem::diag::Seg::Key(t),
+                    Ok(i) => hilltop_problem::diag::Seg::Index(i),
+                    Err(_) => hilltop_problem::diag::Seg::Key(t),
                 }
             })
             .collect(),
@@ -163,7 +163,7 @@ pub fn from_text(text: &str, file: &str, stem: &str, dir: &Path) -> Result<FitPr
                     t.insert(k.clone(), v.clone());
                 }
                 MuscleParams::<f64>::deserialize(t).map_err(|e| {
-                    let msg = crate::problem::diag::improve_serde_message(e.message());
+                    let msg = hilltop_problem::diag::improve_serde_message(e.message());
                     let key = over
                         .keys()
                         .find(|k| msg.contains(&format!("`{k}`")))

@@ -1,5 +1,5 @@
 //! The fit-file schema (`hilltop fit FILE`): plain serde structs with `deny_unknown_fields`, so
-//! a typo is an error with file, line and column (see [`crate::problem::diag`]). Checks beyond
+//! a typo is an error with file, line and column (see [`hilltop_problem::diag`]). Checks beyond
 //! types (ranges, names, data files) happen in [`super::resolve`]. Documented key by key in
 //! `docs/fit-format.md`.
 

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::problem::Diagnostic;
+use hilltop_problem::Diagnostic;
 
 use super::schema::{AngleUnit, TrialKind, TrialSpec};
 
@@ -129,9 +129,9 @@ fn parse_value(tok: &str) -> Result<f64, String> {
 }
 
 fn read_sto(text: &str, file: &str) -> Result<RawTable, Diagnostic> {
-    let t = crate::sto::parse_table(text, false)
+    let t = hilltop_problem::sto::parse_table(text, false)
         .map_err(|(line, msg)| at_line(file, text, line, msg))?;
-    let lines = crate::sto::data_line_numbers(text);
+    let lines = hilltop_problem::sto::data_line_numbers(text);
     let mut labels = vec!["time".to_string()];
     labels.extend(t.labels.iter().cloned());
     let mut columns = vec![t.time.clone()];

@@ -10,11 +10,11 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
 use hilltop_muscle::{Muscle, MuscleModel, MuscleParams, library};
+use hilltop_problem::error::{Context, Result};
 
 use super::SplitMix;
-use crate::output::write_atomic;
+use hilltop_problem::output::write_atomic;
 
 /// The known generating values (F_o [N], L_o [m], L_u [m]); everything else is the library
 /// entry [`BASE`].

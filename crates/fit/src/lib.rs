@@ -1,4 +1,4 @@
-//! `hilltop fit`: muscle parameters from measured joint torques (the chapter's Future
+//! Hilltop fit files as a library (`hilltop fit`): muscle parameters from measured joint torques (the chapter's Future
 //! Directions item 2, Hasson & Caldwell 2012 style).
 //!
 //! - [`schema`] / [`resolve`]: the fit file (TOML) and its checks ([`load`]);
@@ -9,6 +9,20 @@
 //! - [`report`]: the output files; [`synth`]: the synthetic-data generator.
 //!
 //! The format and the statistics are documented in `docs/fit-format.md`.
+//!
+//! # Example: load a fit file, fit, read the parameters
+//! ```
+//! let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+//! let problem = hilltop_fit::load(&root.join("problems/fit_synthetic.toml"))?;
+//! let result = hilltop_fit::fit(&problem)?;
+//! assert!(result.success);
+//! for p in &result.params {
+//!     println!("{} = {} +- {:?} (95% interval {:?})", p.name, p.value, p.se, p.interval);
+//! }
+//! let f_max = result.params.iter().find(|p| p.name == "f_max").unwrap();
+//! assert!((f_max.value - 4000.0).abs() < 50.0); // the synthetic data's true value [N]
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod data;
 pub mod report;
@@ -650,47 +664,4 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
         seconds: t0.elapsed().as_secs_f64(),
         covariance_note,
     })
-}
-
-/// `hilltop fit`: with `synthesize`, write the synthetic trials there; otherwise load `file`,
-/// fit, write the outputs into `out` (default `out/<name>`) and print the summary. Bad input
-/// exits with code 3, a fit that does not converge with code 4 (outputs written).
-pub fn run_command(
-    file: Option<&std::path::Path>,
-    out: Option<&std::path::Path>,
-    quiet: bool,
-    synthesize: Option<&std::path::Path>,
-) -> anyhow::Result<()> {
-    if let Some(dir) = synthesize {
-        let files = synth::write(dir)?;
-        println!(
-            "hilltop fit --synthesize: wrote {} files to {}",
-            files.len(),
-            dir.display()
-        );
-        return Ok(());
-    }
-    let Some(file) = file else {
-        anyhow::bail!("expected a fit file: hilltop fit FILE [-o DIR]");
-    };
-    let p = load(file).map_err(crate::exit::Failure::from)?;
-    let r = fit(&p).map_err(|e| crate::exit::Failure::Solver(format!("fit failed: {e}")))?;
-    let dir = out
-        .map(|d| d.to_path_buf())
-        .unwrap_or_else(|| std::path::Path::new("out").join(&p.name));
-    let files = report::write(&p, &r, &dir)?;
-    if !quiet {
-        print!("{}", report::text(&p, &r));
-    }
-    println!("wrote {} files to {}", files.len(), dir.display());
-    if r.success {
-        Ok(())
-    } else {
-        Err(crate::exit::Failure::Solver(format!(
-            "the fit did not converge ({}); the last iterate is in {}",
-            r.status,
-            dir.display()
-        ))
-        .into())
-    }
 }

@@ -1,15 +1,42 @@
-//! Problem files: schema ([`schema`]), diagnostics ([`diag`]), resolution into a checked
-//! [`Problem`] ([`load`], [`from_text`]), and the optimal-control problem and initial guess built
-//! from it ([`build_ocp`], [`build_guess`]).
+//! Hilltop problem files as a library: schema ([`schema`]), diagnostics with file, line and
+//! column ([`diag`]), resolution into a checked [`Problem`] ([`load`], [`from_text`]), the
+//! optimal-control problem and initial guess built from it ([`build_ocp`], [`build_guess`]),
+//! the staged solve ([`solve::run_stages`]), forward simulation and the re-simulation check
+//! ([`simulate`]), the muscle curves ([`curves`]), and the writers ([`sto`] for OpenSim
+//! storage files, [`output`] for CSV and atomic files, [`plot`] for SVG).
 //!
 //! The format is documented key by key in `docs/problem-format.md`.
+//!
+//! # Example: load, solve, read the trajectory
+//! ```
+//! use hilltop_problem::solve::{RunOptions, run_stages};
+//!
+//! let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+//! let mut problem = hilltop_problem::load(&root.join("problems/hanging_mass.toml"))?;
+//! problem.stages[0].transcription.intervals = 20; // a coarser mesh than the file's 50
+//! let run = run_stages(&problem, None, &RunOptions::default())?;
+//! assert!(run.success(&problem));
+//! let tr = &run.last().trajectories[0]; // the first (only) phase
+//! let y = tr.state_names.iter().position(|n| n == "y").unwrap(); // depth of the mass [m]
+//! let (t_end, y_end) = (tr.time[tr.time.len() - 1], tr.states[tr.time.len() - 1][y]);
+//! assert!((y_end - 0.27).abs() < 1e-6, "ends at {y_end} m at {t_end} s");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod build;
+pub mod curves;
 pub mod diag;
+pub mod error;
+pub mod exit;
 pub mod model;
 pub mod names;
+pub mod output;
+pub mod plot;
 pub mod resolve;
 pub mod schema;
+pub mod simulate;
+pub mod solve;
+pub mod sto;
 pub mod terms;
 
 use std::path::{Path, PathBuf};
@@ -20,6 +47,8 @@ use hilltop_sqp::SqpSettings;
 
 pub use build::{build_guess, build_ocp, guess_from_table};
 pub use diag::Diagnostic;
+pub use error::OutputError;
+pub use exit::Failure;
 pub use model::ResolvedModel;
 use schema::{GoalKind, GuessKind};
 use terms::Reference;

@@ -5,7 +5,7 @@ use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 
 /// Write `bytes` to `path` atomically: create `path.<pid>.tmp` next to it, write, sync, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

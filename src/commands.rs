@@ -1,0 +1,274 @@
+//! Running the commands: each handler loads its input with hilltop-problem or hilltop-fit,
+//! calls the library, prints what the user sees and maps failures to exit codes
+//! ([`crate::exit`]).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Result;
+use hilltop_problem::Problem;
+use hilltop_problem::curves::{CurveInputs, write_curves};
+use hilltop_problem::exit::Failure;
+use hilltop_problem::simulate::{self, ControlSource, SimulateOptions};
+use hilltop_problem::solve::{self, RunResult};
+
+use crate::cli::{CheckArgs, Cli, Command, CurvesArgs, SimulateArgs, SolveArgs};
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Check(args) => check(args),
+        Command::Solve(args) => solve(args),
+        Command::Simulate(args) => simulate(&args),
+        Command::Curves(args) => curves(args),
+        Command::Fit(a) => fit(
+            a.file.as_deref(),
+            a.out.as_deref(),
+            a.quiet,
+            a.synthesize.as_deref(),
+        ),
+    }
+}
+
+/// `hilltop check`: load, transcribe, print the summary.
+fn check(args: CheckArgs) -> Result<()> {
+    let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    let s = crate::check::summary(&p)?;
+    println!("hilltop check: {} is valid", args.file.display());
+    print!("{s}");
+    Ok(())
+}
+
+/// `hilltop solve`: load, solve every stage, write the outputs, print the summary. Exit codes: 3
+/// for bad input, 4 when the solver does not converge, 5 on Ctrl-C (outputs written).
+fn solve(args: SolveArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    let guess = match &args.guess {
+        Some(g) => Some(solve::read_guess_file(g)?),
+        None => None,
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| solve::default_out_dir(&p));
+    crate::signal::install();
+    let opts = solve::RunOptions {
+        verbose: !args.quiet,
+        cancel: Some(crate::signal::flag()),
+    };
+    let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
+    let total = t0.elapsed();
+    let files = solve::write_outputs(&p, &r, &dir, total)?;
+    print_summary(&p, &r, &dir, &files, total);
+    match solve::exit_code(&p, &r) {
+        crate::exit::SUCCESS => Ok(()),
+        crate::exit::INTERRUPTED => Err(Failure::Interrupted(format!(
+            "interrupted; the current iterate is in {} (marked `interrupted`)",
+            dir.display()
+        ))
+        .into()),
+        _ => Err(Failure::Solver(format!(
+            "the solver did not converge ({}: {}); the last iterate is in {} (marked `failed`)",
+            solve::status_name(&r.last().status),
+            r.last().diagnostics.message,
+            dir.display()
+        ))
+        .into()),
+    }
+}
+
+/// `hilltop curves`: the chapter's muscle curves.
+fn curves(args: CurvesArgs) -> Result<()> {
+    if args.list_muscles {
+        for name in hilltop_muscle::library::names() {
+            println!("{name}");
+        }
+        return Ok(());
+    }
+    let Some(out) = args.out else {
+        anyhow::bail!("--out DIR is required");
+    };
+    let inputs = CurveInputs::from_args(args.muscle.as_deref(), args.params.as_deref())?;
+    let files = write_curves(&out, &inputs)?;
+    println!(
+        "hilltop curves ({}): wrote {} files to {}",
+        inputs.label,
+        files.len(),
+        out.display()
+    );
+    for f in files {
+        println!("  {}", f.display());
+    }
+    Ok(())
+}
+
+/// Prints the human summary of a run to standard output.
+fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total: Duration) {
+    let last = r.last();
+    println!(
+        "hilltop solve {}: {} after {} SQP iterations ({} QP iterations) in {:.3} s",
+        p.name,
+        if r.interrupted {
+            "interrupted".to_string()
+        } else {
+            solve::status_name(&last.status)
+        },
+        r.stages.iter().map(|s| s.stats.iterations).sum::<usize>(),
+        r.stages
+            .iter()
+            .map(|s| s.stats.qp_iterations)
+            .sum::<usize>(),
+        total.as_secs_f64()
+    );
+    if !last.diagnostics.message.is_empty() {
+        println!("  {}", last.diagnostics.message);
+    }
+    println!(
+        "  objective {:.10e}   max constraint violation {:.2e}   KKT error {:.2e}",
+        last.objective, last.kkt.constraint_violation, last.kkt.overall
+    );
+    for g in &p.goals {
+        let v: f64 = last
+            .breakdown
+            .iter()
+            .filter(|(n, _)| *n == g.name)
+            .map(|(_, v)| v)
+            .sum();
+        println!("  goal {:<24} {:>16.10e}  (weight {})", g.name, v, g.weight);
+    }
+    if r.stages.len() > 1 || p.stages.len() > 1 {
+        for (k, s) in r.stages.iter().enumerate() {
+            println!(
+                "  stage {}/{}: {} N = {}: {} in {} iterations, objective {:.10e}",
+                k + 1,
+                p.stages.len(),
+                s.transcription.scheme.name(),
+                s.transcription.intervals,
+                solve::status_name(&s.status),
+                s.stats.iterations,
+                s.objective
+            );
+        }
+    }
+    let s = &last.stats;
+    println!(
+        "  time: evaluation {:.3} s, QP {:.3} s, other {:.3} s",
+        s.eval_time.as_secs_f64(),
+        s.qp_time.as_secs_f64(),
+        s.other_time().as_secs_f64()
+    );
+    println!(
+        "  wrote {} files to {}: {}",
+        files.len(),
+        dir.display(),
+        files.join(", ")
+    );
+}
+
+/// `hilltop simulate`: load, simulate, write, print a summary. Exit codes: 3 for bad input, 4
+/// when the integration stops before the end time (outputs written, marked `failed`).
+fn simulate(args: &SimulateArgs) -> Result<()> {
+    let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    let controls = match (&args.controls, &args.from_solution) {
+        (Some(c), _) => ControlSource::Table(c.clone()),
+        (None, Some(d)) => ControlSource::Solution(d.clone()),
+        (None, None) => anyhow::bail!("expected --controls FILE or --from-solution DIR"),
+    };
+    let opts = SimulateOptions {
+        controls,
+        interpolation: args.interpolation.map(hilltop_sim::Interpolation::from),
+        method: args.integrator.into(),
+        rtol: args.rtol,
+        atol: args.atol,
+        t_end: args.t_end,
+        dt: args.dt,
+    };
+    let run = simulate::run(&p, &opts)?;
+    let dir = args.out.clone().unwrap_or_else(|| {
+        let mut d = solve::default_out_dir(&p).into_os_string();
+        d.push("_simulation");
+        PathBuf::from(d)
+    });
+    let files = simulate::write_outputs(&p, &run, &dir)?;
+    let r = &run.result;
+    if !args.quiet {
+        println!(
+            "hilltop simulate {}: {} ({}, t = {} .. {} s) in {:.3} s",
+            p.name,
+            r.status,
+            simulate::method_name(&run.settings),
+            r.times.first().copied().unwrap_or(f64::NAN),
+            r.t_final,
+            run.wall.as_secs_f64()
+        );
+        println!(
+            "  {} steps ({} accepted, {} rejected), {} rhs and {} Jacobian evaluations",
+            r.stats.steps,
+            r.stats.accepted,
+            r.stats.rejected,
+            r.stats.rhs_evals,
+            r.stats.jacobian_evals
+        );
+        println!(
+            "  wrote {} files to {}: {}",
+            files.len(),
+            dir.display(),
+            files.join(", ")
+        );
+    }
+    if simulate::success(&run) {
+        Ok(())
+    } else {
+        Err(Failure::Solver(format!(
+            "the simulation stopped early ({}); the states up to t = {} s are in {} (marked `failed`)",
+            r.status,
+            r.t_final,
+            dir.display()
+        ))
+        .into())
+    }
+}
+
+/// `hilltop fit`: with `synthesize`, write the synthetic trials there; otherwise load `file`,
+/// fit, write the outputs into `out` (default `out/<name>`) and print the summary. Bad input
+/// exits with code 3, a fit that does not converge with code 4 (outputs written).
+fn fit(
+    file: Option<&std::path::Path>,
+    out: Option<&std::path::Path>,
+    quiet: bool,
+    synthesize: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    if let Some(dir) = synthesize {
+        let files = hilltop_fit::synth::write(dir)?;
+        println!(
+            "hilltop fit --synthesize: wrote {} files to {}",
+            files.len(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    let Some(file) = file else {
+        anyhow::bail!("expected a fit file: hilltop fit FILE [-o DIR]");
+    };
+    let p = hilltop_fit::load(file).map_err(Failure::from)?;
+    let r = hilltop_fit::fit(&p).map_err(|e| Failure::Solver(format!("fit failed: {e}")))?;
+    let dir = out
+        .map(|d| d.to_path_buf())
+        .unwrap_or_else(|| std::path::Path::new("out").join(&p.name));
+    let files = hilltop_fit::report::write(&p, &r, &dir)?;
+    if !quiet {
+        print!("{}", hilltop_fit::report::text(&p, &r));
+    }
+    println!("wrote {} files to {}", files.len(), dir.display());
+    if r.success {
+        Ok(())
+    } else {
+        Err(Failure::Solver(format!(
+            "the fit did not converge ({}); the last iterate is in {}",
+            r.status,
+            dir.display()
+        ))
+        .into())
+    }
+}
