@@ -1,5 +1,5 @@
 //! The command line's types (clap derive): each subcommand is one variant of [`Command`];
-//! [`crate::commands::run`] runs them. Exit codes: see [`crate::exit`].
+//! `commands::run` runs them. Exit codes: see the `exit` module.
 
 use std::path::PathBuf;
 

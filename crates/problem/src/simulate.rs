@@ -39,7 +39,6 @@ use crate::error::{Context, Result};
 use crate::exit::Failure;
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::solve::RunResult;
 use crate::sto::{DataTable, VarRef, num, parse_table, read_trajectory};
 use crate::{Diagnostic, Problem};
 
@@ -740,7 +739,7 @@ pub struct ResimulationReport {
 }
 
 impl ResimulationReport {
-    fn new(phase: &str, scheme: Scheme, settings: &IntegratorSettings) -> Self {
+    pub(crate) fn new(phase: &str, scheme: Scheme, settings: &IntegratorSettings) -> Self {
         let (rtol, atol) = tolerances(settings);
         ResimulationReport {
             status: "skipped",
@@ -822,24 +821,6 @@ pub fn resimulation_check(
         }
     }
     rep
-}
-
-/// The re-simulation check of a `hilltop solve` run (first phase of the last stage, default
-/// settings); skipped when the run was interrupted.
-pub fn resimulation_summary(p: &Problem, r: &RunResult) -> ResimulationReport {
-    let last = r.last();
-    let settings = resimulation_settings();
-    let Some(tr) = last.trajectories.first() else {
-        let mut rep = ResimulationReport::new("", last.transcription.scheme, &settings);
-        rep.message = "no trajectory".into();
-        return rep;
-    };
-    if r.interrupted {
-        let mut rep = ResimulationReport::new(&tr.phase, last.transcription.scheme, &settings);
-        rep.message = "the solve was interrupted".into();
-        return rep;
-    }
-    resimulation_check(p, tr, last.transcription.scheme, &settings)
 }
 
 #[derive(Serialize)]

@@ -624,7 +624,7 @@ pub fn write_outputs(
                 violation: v.violation,
             })
             .collect(),
-        resimulation: crate::simulate::resimulation_summary(p, r),
+        resimulation: resimulation_summary(p, r),
         outputs: names.clone(),
     };
     write_files_and_summary(dir, &files, &summary)?;
@@ -668,4 +668,27 @@ pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
 /// The default output directory: `out/<problem name>`.
 pub fn default_out_dir(p: &Problem) -> PathBuf {
     Path::new("out").join(sanitize(&p.name))
+}
+
+/// The re-simulation check of a `hilltop solve` run (first phase of the last stage, default
+/// settings); skipped when the run was interrupted.
+fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::ResimulationReport {
+    let last = r.last();
+    let settings = crate::simulate::resimulation_settings();
+    let Some(tr) = last.trajectories.first() else {
+        let mut rep =
+            crate::simulate::ResimulationReport::new("", last.transcription.scheme, &settings);
+        rep.message = "no trajectory".into();
+        return rep;
+    };
+    if r.interrupted {
+        let mut rep = crate::simulate::ResimulationReport::new(
+            &tr.phase,
+            last.transcription.scheme,
+            &settings,
+        );
+        rep.message = "the solve was interrupted".into();
+        return rep;
+    }
+    crate::simulate::resimulation_check(p, tr, last.transcription.scheme, &settings)
 }
