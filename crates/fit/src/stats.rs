@@ -18,125 +18,72 @@
 
 use hilltop_collocation::CollocationNlp;
 use hilltop_sqp::Nlp;
+use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
-/// Dense row-major square matrix helpers (the systems here are a few hundred rows).
+/// LU factors (nalgebra, partial pivoting) of a dense square matrix: the trial KKT blocks here
+/// are a few hundred rows.
 struct Lu {
-    n: usize,
-    a: Vec<f64>,
-    piv: Vec<usize>,
+    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
 }
 
 impl Lu {
-    /// LU with partial pivoting; `None` when a pivot is below `tol * max |a|`.
-    fn new(n: usize, mut a: Vec<f64>, tol: f64) -> Option<Lu> {
+    /// Factors the row-major `n x n` matrix `a`; `None` when a pivot is below `tol * max |a|`
+    /// (or not finite).
+    fn new(n: usize, a: Vec<f64>, tol: f64) -> Option<Lu> {
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-        let mut piv = vec![0; n];
-        for k in 0..n {
-            let (mut p, mut best) = (k, 0.0);
-            for i in k..n {
-                let v = a[i * n + k].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if best <= tol * scale {
-                return None;
-            }
-            piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(k * n + j, p * n + j);
-                }
-            }
-            let d = a[k * n + k];
-            for i in k + 1..n {
-                let f = a[i * n + k] / d;
-                if f != 0.0 {
-                    a[i * n + k] = f;
-                    for j in k + 1..n {
-                        a[i * n + j] -= f * a[k * n + j];
-                    }
-                } else {
-                    a[i * n + k] = 0.0;
-                }
-            }
+        let lu = DMatrix::from_row_slice(n, n, &a).lu();
+        let u = lu.u();
+        if !(0..n).all(|k| u[(k, k)].abs() > tol * scale) {
+            return None;
         }
-        Some(Lu { n, a, piv })
+        Some(Lu { lu })
     }
 
+    /// Solves `A x = b` in place.
     fn solve(&self, b: &mut [f64]) {
-        let n = self.n;
-        for k in 0..n {
-            b.swap(k, self.piv[k]);
-        }
-        for i in 0..n {
-            let mut s = b[i];
-            for j in 0..i {
-                s -= self.a[i * n + j] * b[j];
-            }
-            b[i] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                s -= self.a[i * n + j] * b[j];
-            }
-            b[i] = s / self.a[i * n + i];
+        let mut x = DVector::from_column_slice(b);
+        if self.lu.solve_mut(&mut x) {
+            b.copy_from_slice(x.as_slice());
+        } else {
+            b.fill(f64::NAN); // unreachable: `new` refuses singular factors
         }
     }
 }
 
-/// Eigen-decomposition of a symmetric matrix (cyclic Jacobi): eigenvalues ascending with unit
-/// eigenvectors.
+/// Eigen-decomposition of a symmetric matrix (nalgebra's `SymmetricEigen`): eigenvalues
+/// ascending with unit eigenvectors, each signed so that its largest-magnitude component is
+/// positive (the sign is otherwise arbitrary; this keeps reports stable). NaN everywhere when
+/// the decomposition does not converge.
 pub fn symmetric_eigen(a: &[Vec<f64>]) -> Vec<(f64, Vec<f64>)> {
     let n = a.len();
-    let mut m: Vec<Vec<f64>> = a.to_vec();
-    let mut v: Vec<Vec<f64>> = (0..n)
-        .map(|i| (0..n).map(|j| f64::from(u8::from(i == j))).collect())
-        .collect();
-    for _ in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| m[i][j] * m[i][j])
-            .sum();
-        let diag: f64 = (0..n).map(|i| m[i][i] * m[i][i]).sum();
-        if off <= 1e-30 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if m[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (m[q][q] - m[p][p]) / (2.0 * m[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (mkp, mkq) = (m[k][p], m[k][q]);
-                    m[k][p] = c * mkp - s * mkq;
-                    m[k][q] = s * mkp + c * mkq;
-                }
-                for k in 0..n {
-                    let (mpk, mqk) = (m[p][k], m[q][k]);
-                    m[p][k] = c * mpk - s * mqk;
-                    m[q][k] = s * mpk + c * mqk;
-                }
-                for row in v.iter_mut() {
-                    let (vp, vq) = (row[p], row[q]);
-                    row[p] = c * vp - s * vq;
-                    row[q] = s * vp + c * vq;
-                }
-            }
-        }
+    if n == 0 {
+        return Vec::new();
     }
+    let Some(e) = eigen(a) else {
+        return vec![(f64::NAN, vec![f64::NAN; n]); n];
+    };
     let mut out: Vec<(f64, Vec<f64>)> = (0..n)
-        .map(|i| (m[i][i], (0..n).map(|k| v[k][i]).collect()))
+        .map(|k| {
+            let mut v: Vec<f64> = e.eigenvectors.column(k).iter().copied().collect();
+            let big = v
+                .iter()
+                .fold(0.0f64, |b, &c| if c.abs() > b.abs() { c } else { b });
+            if big < 0.0 {
+                v.iter_mut().for_each(|c| *c = -*c);
+            }
+            (e.eigenvalues[k], v)
+        })
         .collect();
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
     out
+}
+
+/// nalgebra's symmetric eigen-decomposition of `a`, `None` if it does not converge in 1000
+/// QR sweeps (non-finite entries: nalgebra's default would loop for ever).
+fn eigen(a: &[Vec<f64>]) -> Option<nalgebra::SymmetricEigen<f64, nalgebra::Dyn>> {
+    let n = a.len();
+    DMatrix::from_fn(n, n, |i, j| a[i][j]).try_symmetric_eigen(f64::EPSILON, 1000)
 }
 
 /// Which variables sit on a bound at `x` (relative tolerance `1e-7`).
@@ -318,170 +265,37 @@ pub fn reduced_hessian(
     Ok(s)
 }
 
-/// Inverse of a symmetric positive definite matrix through its eigen-decomposition; `None`
-/// when the smallest eigenvalue is below `rel` times the largest.
+/// Inverse `V diag(1/lambda) V'` of a symmetric positive definite matrix through its
+/// eigen-decomposition (nalgebra); `None` when the smallest eigenvalue is below `rel` times the
+/// largest.
 pub fn spd_inverse(a: &[Vec<f64>], rel: f64) -> Option<Vec<Vec<f64>>> {
     let n = a.len();
-    let eig = symmetric_eigen(a);
-    let max = eig.last().map_or(0.0, |e| e.0);
-    if n == 0 || max <= 0.0 || eig[0].0 <= rel * max {
+    if n == 0 {
         return None;
     }
-    let mut inv = vec![vec![0.0; n]; n];
-    for (lam, v) in &eig {
-        for i in 0..n {
-            for j in 0..n {
-                inv[i][j] += v[i] * v[j] / lam;
-            }
-        }
+    let e = eigen(a)?;
+    let (min, max) = (e.eigenvalues.min(), e.eigenvalues.max());
+    if !(max > 0.0 && min > rel * max) {
+        return None;
     }
-    Some(inv)
+    let v = &e.eigenvectors;
+    let inv = v * DMatrix::from_diagonal(&e.eigenvalues.map(|l| 1.0 / l)) * v.transpose();
+    Some(
+        (0..n)
+            .map(|i| (0..n).map(|j| inv[(i, j)]).collect())
+            .collect(),
+    )
 }
 
-/// Two-sided standard-normal quantile for `confidence` (e.g. 1.96 for 0.95), by bisection on
-/// an accurate erf.
+/// Two-sided standard-normal quantile for `confidence` (e.g. 1.96 for 0.95), from statrs.
 pub fn normal_quantile(confidence: f64) -> f64 {
-    let target = 0.5 + 0.5 * confidence;
-    let (mut lo, mut hi) = (0.0, 10.0);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if normal_cdf(mid) < target {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    Normal::standard().inverse_cdf(0.5 + 0.5 * confidence)
 }
 
-/// Student-t quantile (two-sided `confidence`, `dof` degrees of freedom), by bisection on the
-/// regularized incomplete beta function; the normal quantile for large `dof`.
+/// Student-t quantile (two-sided `confidence`, `dof` > 0 degrees of freedom), from statrs;
+/// NaN for `dof <= 0`.
 pub fn t_quantile(confidence: f64, dof: f64) -> f64 {
-    if dof > 1e4 {
-        return normal_quantile(confidence);
-    }
-    let target = 1.0 - confidence; // two-sided tail mass
-    let tail = |t: f64| inc_beta(dof / (dof + t * t), 0.5 * dof, 0.5);
-    let (mut lo, mut hi) = (0.0, 1e3);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if tail(mid) > target {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
-fn normal_cdf(x: f64) -> f64 {
-    0.5 * (1.0 + erf(x / std::f64::consts::SQRT_2))
-}
-
-/// erf by its Taylor series (|x| < 3) or continued fraction (1e-15 accuracy is not needed:
-/// 1e-12 is plenty for quantiles).
-fn erf(x: f64) -> f64 {
-    if x < 0.0 {
-        return -erf(-x);
-    }
-    if x < 3.0 {
-        let mut sum = x;
-        let mut term = x;
-        let x2 = x * x;
-        for k in 1..200 {
-            term *= -x2 / k as f64;
-            let add = term / (2 * k + 1) as f64;
-            sum += add;
-            if add.abs() < 1e-17 {
-                break;
-            }
-        }
-        sum * 2.0 / std::f64::consts::PI.sqrt()
-    } else {
-        // erfc continued fraction (Lentz)
-        let mut f = x;
-        let mut cc = x;
-        let mut d = 0.0;
-        for k in 1..200 {
-            let a = k as f64 * 0.5;
-            d = x + a * d;
-            d = if d.abs() < 1e-300 { 1e-300 } else { 1.0 / d };
-            cc = x + a / cc;
-            let delta = cc * d;
-            f *= delta;
-            if (delta - 1.0).abs() < 1e-16 {
-                break;
-            }
-        }
-        1.0 - (-x * x).exp() / (f * std::f64::consts::PI.sqrt())
-    }
-}
-
-fn ln_gamma(x: f64) -> f64 {
-    // Lanczos (g = 7, n = 9)
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + 7.5;
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// Regularized incomplete beta `I_x(a, b)` (continued fraction, Numerical Recipes' scheme).
-fn inc_beta(x: f64, a: f64, b: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let front =
-        (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
-    if x > (a + 1.0) / (a + b + 2.0) {
-        return 1.0 - inc_beta(1.0 - x, b, a);
-    }
-    let tiny = 1e-300;
-    let (mut c, mut d) = (1.0, 1.0 - (a + b) * x / (a + 1.0));
-    d = if d.abs() < tiny { tiny } else { d };
-    d = 1.0 / d;
-    let mut f = d;
-    for m in 1..300 {
-        let m = m as f64;
-        let num = m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m));
-        d = 1.0 + num * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + num / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        f *= d * c;
-        let num = -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0));
-        d = 1.0 + num * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + num / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        let delta = d * c;
-        f *= delta;
-        if (delta - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    front * f / a
+    StudentsT::new(0.0, 1.0, dof).map_or(f64::NAN, |t| t.inverse_cdf(0.5 + 0.5 * confidence))
 }
 
 #[cfg(test)]
@@ -510,5 +324,14 @@ mod tests {
             .unwrap()
             .solve(&mut b);
         assert!((b[0] - 1.0 / 11.0).abs() < 1e-12 && (b[1] - 7.0 / 11.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_input_neither_hangs_nor_panics() {
+        let a = vec![vec![f64::NAN, 1.0], vec![1.0, 3.0]];
+        assert!(symmetric_eigen(&a).iter().all(|(l, _)| l.is_nan()));
+        assert!(spd_inverse(&a, 1e-12).is_none());
+        assert!(Lu::new(2, vec![f64::NAN, 1.0, 1.0, 3.0], 1e-14).is_none());
+        assert!(t_quantile(0.95, 0.0).is_nan());
     }
 }
