@@ -364,9 +364,25 @@ impl SplitMix {
     }
 }
 
+/// Why a fit could not run (its problem cannot be transcribed, or the solver refuses the start).
+/// A fit that runs but does not converge is a [`FitResult`] with `success == false`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FitError {
+    /// The message says what failed.
+    #[error("{0}")]
+    Solve(String),
+}
+
+impl From<String> for FitError {
+    fn from(message: String) -> Self {
+        FitError::Solve(message)
+    }
+}
+
 /// Runs the fit: solve (twice when priors are given: first without them to estimate the noise
 /// variance that weights them), covariance and warnings, multi-start, predictions.
-pub fn fit(p: &FitProblem) -> Result<FitResult, String> {
+pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
     let t0 = std::time::Instant::now();
     let has_priors = p.params.iter().any(|d| d.prior.is_some());
     let nfit = p.trials.len();

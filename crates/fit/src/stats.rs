@@ -79,10 +79,13 @@ pub fn symmetric_eigen(a: &[Vec<f64>]) -> Vec<(f64, Vec<f64>)> {
     out
 }
 
-/// nalgebra's symmetric eigen-decomposition of `a`, `None` if it does not converge in 1000
-/// QR sweeps (non-finite entries: nalgebra's default would loop for ever).
+/// nalgebra's symmetric eigen-decomposition of `a`; `None` for non-finite entries or when it
+/// does not converge in 1000 QR sweeps (nalgebra's default would loop for ever).
 fn eigen(a: &[Vec<f64>]) -> Option<nalgebra::SymmetricEigen<f64, nalgebra::Dyn>> {
     let n = a.len();
+    if a.iter().flatten().any(|v| !v.is_finite()) {
+        return None;
+    }
     DMatrix::from_fn(n, n, |i, j| a[i][j]).try_symmetric_eigen(f64::EPSILON, 1000)
 }
 
