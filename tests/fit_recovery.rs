@@ -20,7 +20,7 @@ fn from_text(text: String) -> fit::FitProblem {
     .unwrap()
 }
 
-/// Reference: the generating values of src/fit/synth.rs (F_o = 4000 N, L_o = 0.055 m,
+/// Reference: the generating values of crates/fit/src/synth.rs (F_o = 4000 N, L_o = 0.055 m,
 /// L_u = 0.24 m), data with 1% noise; the fit starts 28%, 9% and 4% away (library soleus).
 #[test]
 fn recovers_known_parameters_within_two_percent_and_inside_the_intervals() {
