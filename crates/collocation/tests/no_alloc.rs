@@ -2,6 +2,8 @@
 //! counting global allocator after construction (patterns and scratch are built once), for the
 //! two test models and for arm26 through the musculoskeletal adapter (whose per-thread piece
 //! scratch is made on the first evaluation, so one warm-up round runs before counting).
+//! Counted per thread, like hilltop-model's no_alloc test: the test harness's own threads may
+//! allocate at any time (seen in a workspace run: 4 foreign allocations).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -13,16 +15,25 @@ use hilltop_sqp::Nlp;
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Allocations are counted only on the thread that runs the checks.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -54,6 +65,7 @@ fn arm26() -> hilltop_collocation::Ocp {
 
 #[test]
 fn value_callbacks_do_not_allocate() {
+    COUNTED.with(|c| c.set(true));
     let problems = [
         HangingMass::default().problem().unwrap(),
         Pendulum::default().problem().unwrap(),
