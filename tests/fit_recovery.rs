@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use hilltop::fit::{self, synth};
+use hilltop_fit::{self as fit, synth};
 
 fn problem(extra: &str) -> fit::FitProblem {
     from_text(std::fs::read_to_string("problems/fit_synthetic.toml").unwrap() + extra)
@@ -20,7 +20,7 @@ fn from_text(text: String) -> fit::FitProblem {
     .unwrap()
 }
 
-/// Reference: the generating values of src/fit/synth.rs (F_o = 4000 N, L_o = 0.055 m,
+/// Reference: the generating values of crates/fit/src/synth.rs (F_o = 4000 N, L_o = 0.055 m,
 /// L_u = 0.24 m), data with 1% noise; the fit starts 28%, 9% and 4% away (library soleus).
 #[test]
 fn recovers_known_parameters_within_two_percent_and_inside_the_intervals() {
@@ -95,7 +95,7 @@ fn flags_f_max_and_moment_arm_scale_as_poorly_identifiable() {
     assert!(v[i].abs() > 0.2 && v[j].abs() > 0.2, "direction {v:?}");
     assert!(*l < 1e-4, "smallest relative eigenvalue {l}");
     // and it is in summary.json
-    let js = hilltop::fit::report::summary_json(&p, &r);
+    let js = hilltop_fit::report::summary_json(&p, &r);
     let ws = js["warnings"].as_array().unwrap();
     assert!(
         ws.iter()
