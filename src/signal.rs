@@ -1,10 +1,10 @@
 //! Stop signals without extra dependencies: the first SIGINT (Ctrl-C), SIGTERM (`kill`,
 //! `timeout`, Slurm, `docker stop`) or SIGHUP (closed terminal) sets a flag that the SQP solver
-//! checks at the end of every iteration (`SqpSolver::set_cancel_flag`), so `solve` stops
-//! cleanly and writes the current iterate; the handler then restores the default action of all
-//! three, so a second signal terminates at once (exit status 128 + signal number). The first is
-//! acknowledged on standard error at once (the solver may need a moment to reach the end of
-//! its iteration). On non-Unix
+//! checks at the end of every iteration and Clarabel after every interior-point iteration of a
+//! QP (`SqpSolver::set_cancel_flag`), so `solve` stops cleanly and writes the current iterate;
+//! the handler then restores the default action of all three, so a second signal terminates at
+//! once (exit status 128 + signal number). The first is acknowledged on standard error at once.
+//! Not yet interruptible: problem setup and one derivative evaluation (issue 13). On non-Unix
 //! targets [`install`] does nothing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -50,7 +50,7 @@ mod imp {
 
     /// The acknowledgement printed when the first stop signal arrives.
     const ACK: &[u8] =
-        b"\nhilltop: stopping at the end of this iteration (a second signal exits at once)\n";
+        b"\nhilltop: stopping at the next safe point (a second signal exits at once)\n";
 
     extern "C" fn on_stop(_: i32) {
         // Only async-signal-safe work here: an atomic store (the OnceLock is initialized

@@ -2,7 +2,10 @@
 //! binary before the issue-14 split into hilltop-problem / hilltop-fit (see tests/golden/README.md).
 //! Wall-clock times are masked; everything else must match byte for byte, except the `fit`
 //! case, whose numbers come from the statistics (eigen-decomposition, quantiles) that moved to
-//! library code and are compared to a relative 1e-9.
+//! library code and are compared to a relative 1e-9, and the solve/simulate cases, whose
+//! numbers are the SQP's converged iterates: they were byte-identical across the split
+//! (7b31e5f); solver changes since move their last digits, so they compare to a relative 1e-8
+//! plus an absolute 1e-9 (constraint violations and KKT errors are ~1e-8 noise).
 //!
 //! `HILLTOP_BLESS=1 cargo test --test golden_cli` rewrites the goldens.
 
@@ -16,6 +19,8 @@ use common::{hilltop, root};
 enum Numbers {
     Exact,
     Close,
+    /// Solver output: relative 1e-8 plus absolute 1e-9.
+    Solver,
 }
 
 /// One command: its name, arguments (`{OUT}` = the output directory), the files it writes.
@@ -68,13 +73,13 @@ const CASES: &[Case] = &[
             "activations.svg",
             "muscle_forces.svg",
         ],
-        numbers: Numbers::Exact,
+        numbers: Numbers::Solver,
     },
     Case {
         name: "solve_pendulum",
         args: &["solve", "problems/pendulum.toml", "-o", "{OUT}", "-q"],
         files: &["solution.sto", "solution.csv", "summary.json"],
-        numbers: Numbers::Exact,
+        numbers: Numbers::Solver,
     },
     Case {
         name: "simulate_hanging_mass",
@@ -96,7 +101,7 @@ const CASES: &[Case] = &[
             "activations.svg",
             "muscle_forces.svg",
         ],
-        numbers: Numbers::Exact,
+        numbers: Numbers::Solver,
     },
     Case {
         name: "fit_synthesize",
@@ -184,7 +189,7 @@ fn mask_seconds(line: &str) -> String {
     out.join(" ")
 }
 
-/// Compares two texts; numbers within a relative 1e-9 for [`Numbers::Close`].
+/// Compares two texts; numbers within the tolerance of [`Numbers::Close`] / [`Numbers::Solver`].
 fn same(a: &str, b: &str, numbers: Numbers) -> bool {
     if numbers == Numbers::Exact {
         return a == b;
@@ -213,7 +218,14 @@ fn same(a: &str, b: &str, numbers: Numbers) -> bool {
         && ta.iter().zip(&tb).all(|(x, y)| {
             x == y
                 || match (x.parse::<f64>(), y.parse::<f64>()) {
-                    (Ok(u), Ok(v)) => (u - v).abs() <= 1e-9 * u.abs().max(v.abs()).max(1e-300),
+                    (Ok(u), Ok(v)) => {
+                        let (rel, abs): (f64, f64) = if numbers == Numbers::Solver {
+                            (1e-8, 1e-9)
+                        } else {
+                            (1e-9, 0.0)
+                        };
+                        (u - v).abs() <= rel * u.abs().max(v.abs()) + abs.max(1e-300)
+                    }
                     _ => false,
                 }
         })

@@ -334,7 +334,7 @@ fn stop_with_signal(sigs: &str) {
             // would merge into one).
             for l in lines.by_ref() {
                 let l = l.unwrap();
-                let ack = l.contains("stopping at the end of this iteration");
+                let ack = l.contains("stopping at the next safe point");
                 rest.push(l);
                 if ack {
                     break;
@@ -350,7 +350,7 @@ fn stop_with_signal(sigs: &str) {
     rest.extend(lines.map(|l| l.unwrap()));
     assert!(
         rest.iter()
-            .any(|l| l.contains("stopping at the end of this iteration")),
+            .any(|l| l.contains("stopping at the next safe point")),
         "the first signal is acknowledged: {rest:?}"
     );
     let exit = child.wait().unwrap();
