@@ -51,6 +51,49 @@ pub struct ModelDescription {
     /// Ground contact points (TOML `[[contact]]`).
     #[serde(rename = "contact", skip_serializing_if = "Vec::is_empty")]
     pub contacts: Vec<ContactDesc>,
+    /// Where an imported model came from (TOML `[source]`; information only, written by
+    /// `hilltop import`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<SourceDesc>,
+}
+
+/// Provenance of an imported model: the source file, its hash, the source's name of every
+/// coordinate and the approximations made (information only; nothing reads it back).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SourceDesc {
+    /// Source file name as given to the importer.
+    pub file: String,
+    /// SHA-256 of the source file's bytes (lower-case hex).
+    pub sha256: String,
+    /// Program that wrote the model (name and version).
+    pub importer: String,
+    /// Every model coordinate with its path in the source (OpenSim `/jointset/<joint>/<coord>`;
+    /// `solution.sto` columns `<path>/value` load back onto the source).
+    #[serde(rename = "coordinate", skip_serializing_if = "Vec::is_empty")]
+    pub coordinates: Vec<SourceCoordinate>,
+    /// Source coordinates not in the model, with the value they are locked at.
+    #[serde(rename = "locked", skip_serializing_if = "Vec::is_empty")]
+    pub locked: Vec<SourceCoordinate>,
+    /// Approximations made by the importer, each with its size.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub approximations: Vec<String>,
+    /// Warnings of the importer (unsupported elements, dropped items).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// One coordinate of an imported model and its source path.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SourceCoordinate {
+    /// Coordinate name (the same in the model and the source).
+    pub name: String,
+    /// Path in the source model (OpenSim: `/jointset/<joint>/<coordinate>`).
+    pub path: String,
+    /// Value a locked coordinate is held at [rad or m] (locked coordinates only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
 }
 
 impl Default for ModelDescription {
@@ -65,6 +108,7 @@ impl Default for ModelDescription {
             passive: Vec::new(),
             actuators: Vec::new(),
             contacts: Vec::new(),
+            source: None,
         }
     }
 }

@@ -58,7 +58,7 @@ pub use contact::ContactForce;
 pub use desc::{
     ActuatorDesc, BodyDesc, ContactDesc, ContactParams, CoordinateDesc, GROUND, JointDesc,
     JointType, LimitDesc, ModelDescription, MomentArmDesc, MuscleDesc, PassiveMomentDesc, PathDesc,
-    PathPointDesc, PolynomialPathDesc, PolynomialTerm,
+    PathPointDesc, PolynomialPathDesc, PolynomialTerm, SourceCoordinate, SourceDesc,
 };
 pub use dynamics::Workspace;
 pub use error::{DynamicsError, FitError, LoadError, ModelError, ParseError, StoError};
