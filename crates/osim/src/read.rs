@@ -229,7 +229,11 @@ pub fn parse(text: &str) -> Result<Source, OsimError> {
     let doc = Document::parse(text).map_err(|e| {
         let p = e.pos();
         OsimError::NotXml {
-            message: e.to_string(),
+            // roxmltree appends "at line:column"; the error states them itself.
+            message: e
+                .to_string()
+                .rsplit_once(" at ")
+                .map_or(e.to_string(), |m| m.0.to_string()),
             line: p.row,
             column: p.col,
         }
@@ -1068,7 +1072,8 @@ impl<'a, 'i> Reader<'a, 'i> {
         for w in set_objects(path, "PathWrapSet") {
             let wo = text(w, "wrap_object").unwrap_or("");
             if !self.src.wraps.contains_key(wo) {
-                return Err(self.missing_ref(w, wo, "wrap object"));
+                let at = child(w, "wrap_object").unwrap_or(w);
+                return Err(self.missing_ref(at, wo, "wrap object"));
             }
             wraps.push(wo.to_string());
         }
