@@ -33,6 +33,9 @@ pub enum Command {
     /// Fit muscle parameters to measured joint torques (a fit file); writes parameters with
     /// intervals, warnings, goodness of fit, plots and muscle-parameter files.
     Fit(FitArgs),
+    /// Import an OpenSim 4.x model (.osim) as a Hilltop model file (TOML); prints what was not
+    /// imported and every approximation with its size (docs/import.md).
+    Import(crate::import::ImportArgs),
 }
 
 /// Arguments of `hilltop fit`.
@@ -150,6 +153,7 @@ pub fn run(cli: Cli) -> Result<()> {
             a.quiet,
             a.synthesize.as_deref(),
         ),
+        Command::Import(a) => crate::import::run_command(&a),
     }
 }
 

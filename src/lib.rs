@@ -8,6 +8,7 @@ pub mod cli;
 pub mod curves;
 pub mod exit;
 pub mod fit;
+pub mod import;
 pub mod output;
 pub mod plot;
 pub mod problem;

@@ -209,6 +209,8 @@ pub struct Import {
     pub description: ModelDescription,
     /// What was dropped and approximated.
     pub report: ImportReport,
+    /// The settings used (written into the model file's header).
+    pub settings: ImportSettings,
 }
 
 impl Import {
@@ -220,11 +222,26 @@ impl Import {
             .to_toml_string()
             .map_err(|e| OsimError::Planar(e.to_string()))?;
         let src = self.description.source.as_ref();
+        let st = &self.settings;
+        let mut opts = Vec::new();
+        if let Some(k) = &st.keep {
+            opts.push(format!("--keep {}", k.join(",")));
+        }
+        if st.plane.is_some() {
+            opts.push("--plane sagittal".into());
+        }
+        for (c, v) in &st.lock {
+            opts.push(format!("--lock {c}={v}"));
+        }
+        for (c, r) in &st.ranges {
+            opts.push(format!("--range {c}={},{}", r[0], r[1]));
+        }
         let header = format!(
-            "# {}: imported by `hilltop import` from {} (sha256 {}).\n# Approximations and \
+            "# {}: imported by `hilltop import {}{}` (sha256 {}).\n# Approximations and \
              warnings are listed in [source]. Regenerate rather than edit by hand.\n",
             self.description.name,
             src.map_or("?", |s| s.file.as_str()),
+            opts.iter().map(|o| format!(" {o}")).collect::<String>(),
             src.map_or("?", |s| s.sha256.as_str()),
         );
         Ok(format!("{header}{}", compact(&body)))
@@ -239,7 +256,8 @@ pub fn import(text: &str, file: &str, settings: &ImportSettings) -> Result<Impor
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect::<String>();
-    let out = planar::build(&source, settings, file, &hash)?;
+    let mut out = planar::build(&source, settings, file, &hash)?;
+    out.settings = settings.clone();
     if settings.strict && !out.report.warnings.is_empty() {
         return Err(OsimError::Strict(out.report.warnings));
     }
@@ -252,6 +270,30 @@ pub fn compact(text: &str) -> String {
     let mut out = String::new();
     let mut lines = text.lines().peekable();
     while let Some(line) = lines.next() {
+        // Long string arrays of [source]: one element per line.
+        if let Some(rest) = ["approximations = [\"", "warnings = [\""]
+            .iter()
+            .find_map(|k| line.strip_prefix(k).map(|r| (k, r)))
+        {
+            let (key, body) = rest;
+            let body = body.strip_suffix("\"]").unwrap_or(body);
+            out.push_str(&key[..key.len() - 1]);
+            out.push('\n');
+            let mut start = 0;
+            let bytes = body.as_bytes();
+            let mut i = 0;
+            while i + 3 < bytes.len() + 1 {
+                if body[i..].starts_with("\", \"") && (i == 0 || bytes[i - 1] != b'\\') {
+                    out.push_str(&format!("    \"{}\",\n", &body[start..i]));
+                    start = i + 4;
+                    i += 4;
+                } else {
+                    i += 1;
+                }
+            }
+            out.push_str(&format!("    \"{}\",\n]\n", &body[start..]));
+            continue;
+        }
         let key = match line.trim() {
             "[[muscle.path.terms]]" => "terms",
             "[[muscle.path.points]]" => "points",

@@ -900,11 +900,44 @@ pub fn build(
         approximations: rep.approximations.iter().map(|a| a.to_string()).collect(),
         warnings: rep.warnings.iter().map(|w| w.to_string()).collect(),
     });
+    tidy(&mut desc);
     Model::new(desc.clone())?;
     Ok(Import {
         description: desc,
         report: rep,
+        settings: settings.clone(),
     })
+}
+
+/// Rounding noise of the frame algebra (|x| < 1e-14 m or rad) written as 0.
+fn tidy(d: &mut ModelDescription) {
+    let z = |x: &mut f64| {
+        if x.abs() < 1e-14 {
+            *x = 0.0;
+        }
+    };
+    for b in &mut d.bodies {
+        b.com.iter_mut().for_each(z);
+    }
+    for j in &mut d.joints {
+        j.location.iter_mut().for_each(z);
+        z(&mut j.z_offset);
+        z(&mut j.orientation);
+        if let Some(a) = &mut j.axis {
+            a.iter_mut().for_each(z);
+        }
+    }
+    for m in &mut d.muscles {
+        if let PathDesc::ViaPoints { points } = &mut m.path {
+            for p in points {
+                p.location.iter_mut().for_each(z);
+                z(&mut p.z);
+            }
+        }
+    }
+    for c in &mut d.contacts {
+        c.location.iter_mut().for_each(z);
+    }
 }
 
 fn abbreviate(names: &[String]) -> String {

@@ -1,0 +1,146 @@
+//! `hilltop import`: an OpenSim `.osim` model to a Hilltop model file (hilltop-osim does the
+//! work; this is the command-line shell: arguments, printing, writing).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use hilltop_osim::{ImportSettings, OsimError, Plane};
+
+/// Arguments of `hilltop import`.
+#[derive(Debug, Args)]
+pub struct ImportArgs {
+    /// The OpenSim model (.osim, OpenSim 4.x).
+    #[arg(value_name = "MODEL.osim")]
+    pub file: PathBuf,
+    /// The model file to write (TOML; default: the input with extension .toml).
+    #[arg(short = 'o', long = "out", value_name = "MODEL.toml")]
+    pub out: Option<PathBuf>,
+    /// Coordinates to keep (comma-separated); the others are locked at their defaults.
+    #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
+    pub keep: Option<Vec<String>>,
+    /// Keep the coordinates moving in this plane (3D models).
+    #[arg(long, value_name = "PLANE", value_parser = ["sagittal"], conflicts_with = "keep")]
+    pub plane: Option<String>,
+    /// Lock a coordinate at a value (rad or m), e.g. `--lock lumbar=0.17`; repeatable.
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub lock: Vec<String>,
+    /// Override a coordinate's range (also the fit range of polynomial paths), e.g.
+    /// `--range knee_angle_r=-1.4,0.15`; repeatable.
+    #[arg(long, value_name = "NAME=MIN,MAX")]
+    pub range: Vec<String>,
+    /// Fail on any warning (unsupported or dropped elements).
+    #[arg(long)]
+    pub strict: bool,
+    /// Model name (default: the source's).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Print only where the model went.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn parse_value(s: &str, what: &str) -> Result<f64> {
+    s.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .with_context(|| format!("{what}: `{s}` is not a number"))
+}
+
+/// Settings from the command line.
+pub fn settings(a: &ImportArgs) -> Result<ImportSettings> {
+    let mut lock = BTreeMap::new();
+    for l in &a.lock {
+        let Some((n, v)) = l.split_once('=') else {
+            bail!("--lock {l}: expected NAME=VALUE");
+        };
+        lock.insert(
+            n.trim().to_string(),
+            parse_value(v, &format!("--lock {l}"))?,
+        );
+    }
+    let mut ranges = BTreeMap::new();
+    for r in &a.range {
+        let parsed = r
+            .split_once('=')
+            .and_then(|(n, v)| v.split_once(',').map(|(lo, hi)| (n, lo, hi)));
+        let Some((n, lo, hi)) = parsed else {
+            bail!("--range {r}: expected NAME=MIN,MAX");
+        };
+        let what = format!("--range {r}");
+        ranges.insert(
+            n.trim().to_string(),
+            [parse_value(lo, &what)?, parse_value(hi, &what)?],
+        );
+    }
+    Ok(ImportSettings {
+        keep: a.keep.clone(),
+        plane: a.plane.as_ref().map(|_| Plane::Sagittal),
+        lock,
+        ranges,
+        strict: a.strict,
+        name: a.name.clone(),
+        ..Default::default()
+    })
+}
+
+/// Runs `hilltop import`.
+pub fn run_command(a: &ImportArgs) -> Result<()> {
+    let s = settings(a)?;
+    let shown = a.file.display().to_string();
+    let input = |m: String| crate::exit::Failure::from(crate::problem::Diagnostic::file(&shown, m));
+    let text = std::fs::read_to_string(&a.file)
+        .map_err(|e| input(format!("cannot read the model: {e}")))?;
+    let name = a
+        .file
+        .file_name()
+        .map_or(shown.clone(), |n| n.to_string_lossy().into_owned());
+    let imp = match hilltop_osim::import(&text, &name, &s) {
+        Ok(i) => i,
+        Err(OsimError::Strict(ws)) => {
+            for w in &ws {
+                eprintln!("warning: {w}");
+            }
+            return Err(input(format!("--strict: {} warning(s) (listed above)", ws.len())).into());
+        }
+        Err(e) => return Err(input(e.to_string()).into()),
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| a.file.with_extension("toml"));
+    let toml = imp.to_toml()?;
+    crate::output::write_atomic(&out, toml.as_bytes())
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    if !a.quiet {
+        for w in &imp.report.warnings {
+            println!("warning: {w}");
+        }
+        for ap in &imp.report.approximations {
+            println!("approximation: {ap}");
+        }
+        let d = &imp.description;
+        println!(
+            "hilltop import: {} -> {} ({} coordinates, {} bodies, {} muscles, {} contacts, {} \
+             actuators; {} warnings, {} approximations)",
+            shown,
+            display(&out),
+            d.joints.iter().map(|j| j.coordinates.len()).sum::<usize>(),
+            d.bodies.len(),
+            d.muscles.len(),
+            d.contacts.len(),
+            d.actuators.len(),
+            imp.report.warnings.len(),
+            imp.report.approximations.len()
+        );
+    } else {
+        println!("{}", display(&out));
+    }
+    Ok(())
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}
