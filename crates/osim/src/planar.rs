@@ -43,8 +43,8 @@ impl Source {
             } else {
                 let n = norm(a.axis);
                 if n > 0.0 {
-                    for k in 0..3 {
-                        p[k] += v * a.axis[k] / n;
+                    for (pk, ak) in p.iter_mut().zip(a.axis) {
+                        *pk += v * ak / n;
                     }
                 }
             }
@@ -152,8 +152,8 @@ pub fn build(
         }
     }
     let kept = choose_kept(src, settings)?;
-    for c in 0..nc {
-        if kept[c] && settings.lock.contains_key(&src.coords[c].name) {
+    for (c, &k) in kept.iter().enumerate() {
+        if k && settings.lock.contains_key(&src.coords[c].name) {
             return Err(OsimError::Settings(format!(
                 "`{}` is both kept and locked",
                 src.coords[c].name
@@ -268,8 +268,8 @@ pub fn build(
                 }
                 let v = a.func.eval(a.coord.map_or(0.0, |c| q0[c]));
                 let n = norm(a.axis);
-                for d in 0..3 {
-                    p[d] += v * a.axis[d] / n;
+                for (pd, ad) in p.iter_mut().zip(a.axis) {
+                    *pd += v * ad / n;
                 }
             }
             p

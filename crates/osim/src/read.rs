@@ -99,7 +99,7 @@ pub enum PointKind {
     },
     /// Location components as functions of coordinates (`MovingPathPoint`); `None` keeps the
     /// written location component.
-    Moving([Option<(usize, Function)>; 3]),
+    Moving(Box<[Option<(usize, Function)>; 3]>),
 }
 
 /// A path point.
@@ -208,8 +208,11 @@ impl Source {
     }
 }
 
+/// Activation/deactivation time-constant defaults and the tendon-strain default of a class.
+type ClassDefaults = (Option<(f64, f64)>, Option<f64>);
+
 /// Muscle classes with their activation/deactivation defaults and where the tendon strain is.
-fn muscle_class(tag: &str) -> Option<(Option<(f64, f64)>, Option<f64>)> {
+fn muscle_class(tag: &str) -> Option<ClassDefaults> {
     Some(match tag {
         "Thelen2003Muscle" | "Thelen2003Muscle_Deprecated" => (Some((0.015, 0.05)), Some(0.04)),
         "Millard2012EquilibriumMuscle" | "Millard2012AccelerationMuscle" => {
@@ -578,8 +581,8 @@ impl<'a, 'i> Reader<'a, 'i> {
                 }
                 "FreeJoint" => {
                     need(6)?;
-                    for k in 3..6 {
-                        self.src.coords[coords[k]].rotational = false;
+                    for &c in &coords[3..6] {
+                        self.src.coords[c].rotational = false;
                     }
                     vec![
                         ax(true, x, 0),
@@ -1043,7 +1046,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                         let ci = self.coord_ref(p, c)?;
                         comps[k] = Some((ci, func));
                     }
-                    PointKind::Moving(comps)
+                    PointKind::Moving(Box::new(comps))
                 }
                 other => {
                     return Err(OsimError::Unsupported {
