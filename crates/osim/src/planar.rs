@@ -78,8 +78,15 @@ impl Source {
     /// 3D straight-line length through the active points (wrapping ignored).
     pub fn path_length(&self, m: &SMuscle, q: &[f64]) -> f64 {
         let poses = self.poses(q);
-        let mut prev: Option<V3> = None;
-        let mut l = 0.0;
+        self.active_points(m, q, &poses)
+            .windows(2)
+            .map(|w| norm(sub(w[1], w[0])))
+            .sum()
+    }
+
+    /// World positions of the active path points at `q` (`poses` = [`Source::poses`]).
+    pub fn active_points(&self, m: &SMuscle, q: &[f64], poses: &[Iso]) -> Vec<V3> {
+        let mut out = Vec::with_capacity(m.points.len());
         for p in &m.points {
             let loc = match &p.kind {
                 PointKind::Fixed => p.location,
@@ -99,13 +106,9 @@ impl Source {
                     loc
                 }
             };
-            let w = poses[self.body_index(&p.body)].apply(loc);
-            if let Some(a) = prev {
-                l += norm(sub(w, a));
-            }
-            prev = Some(w);
+            out.push(poses[self.body_index(&p.body)].apply(loc));
         }
-        l
+        out
     }
 }
 
@@ -595,14 +598,62 @@ pub fn build(
             let w: Vec<String> = m
                 .wraps
                 .iter()
-                .map(|w| format!("{} ({})", w, src.wraps.get(w).map_or("?", |x| x.0.as_str())))
+                .map(|w| {
+                    format!(
+                        "{} ({})",
+                        w,
+                        src.wraps.get(w).map_or("?", |x| x.kind.as_str())
+                    )
+                })
                 .collect();
+            // Size estimate for cylinders: the shorter geodesic around the infinite cylinder
+            // for every segment the straight path cuts through it, over the coordinates' grid.
+            let mut est = Vec::new();
+            for wn in &m.wraps {
+                let Some(wr) = src.wraps.get(wn) else {
+                    continue;
+                };
+                let (Some(r), true) = (wr.radius, wr.kind == "WrapCylinder") else {
+                    continue;
+                };
+                let dep_ranges: Vec<[f64; 2]> = deps.iter().map(|&h| ranges[h]).collect();
+                let mut worst: f64 = 0.0;
+                for x in grid(&dep_ranges, grid_size(deps.len()).min(21)) {
+                    let mut q = skeleton.default_q();
+                    for (k, &h) in deps.iter().enumerate() {
+                        q[h] = x[k];
+                    }
+                    let sq = to_source(&q);
+                    let poses = src.poses(&sq);
+                    let frame = poses[src.body_index(&wr.body)].then(&wr.frame).inv();
+                    let pts = src.active_points(m, &sq, &poses);
+                    for seg in pts.windows(2) {
+                        let extra = cylinder_extra(frame.apply(seg[0]), frame.apply(seg[1]), r);
+                        worst = worst.max(extra);
+                    }
+                }
+                est.push(format!("{wn} up to {:.1} mm", worst * 1e3));
+                approx.push(Approximation {
+                    subject: format!("muscle {}", m.name),
+                    message: format!(
+                        "wrap cylinder {wn} not modelled: wrapping would lengthen the path by up \
+                         to {:.2} mm (infinite-cylinder geodesic, shorter side, estimate)",
+                        worst * 1e3
+                    ),
+                    size: worst,
+                });
+            }
+            let sizes = if est.is_empty() {
+                "the effect is not quantified".to_string()
+            } else {
+                format!("estimated: {}; other types not quantified", est.join(", "))
+            };
             rep.warnings.push(Warning {
                 kind: WarningKind::Approximated,
                 at: m.at.clone(),
                 message: format!(
                     "muscle `{}`: wrap object(s) {} not modelled: straight segments between path \
-                     points (the effect is not quantified)",
+                     points ({sizes})",
                     m.name,
                     w.join(", ")
                 ),
@@ -907,6 +958,37 @@ pub fn build(
         report: rep,
         settings: settings.clone(),
     })
+}
+
+/// Extra length of the shorter geodesic from `a` to `b` around the infinite cylinder of radius
+/// `r` about z (points in the cylinder frame) over the straight segment; 0 if the segment does not
+/// cut the cylinder or an end lies inside it.
+fn cylinder_extra(a: V3, b: V3, r: f64) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    if len2 == 0.0 {
+        return 0.0;
+    }
+    let t = (-(a[0] * dx + a[1] * dy) / len2).clamp(0.0, 1.0);
+    let (cx, cy) = (a[0] + t * dx, a[1] + t * dy);
+    let da = a[0].hypot(a[1]);
+    let db = b[0].hypot(b[1]);
+    if cx.hypot(cy) >= r || da <= r || db <= r {
+        return 0.0;
+    }
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let (ta, tb) = ((da * da - r * r).sqrt(), (db * db - r * r).sqrt());
+    let (pa, pb) = (a[1].atan2(a[0]), b[1].atan2(b[0]));
+    let (aa, ab) = ((r / da).acos(), (r / db).acos());
+    let dz = b[2] - a[2];
+    let mut best = f64::INFINITY;
+    for s in [1.0, -1.0] {
+        // Tangent points on one side, then the arc between them in that direction.
+        let arc = (s * ((pb - s * ab) - (pa + s * aa))).rem_euclid(two_pi);
+        let lperp = ta + r * arc + tb;
+        best = best.min((lperp * lperp + dz * dz).sqrt());
+    }
+    (best - norm(sub(b, a))).max(0.0)
 }
 
 /// Rounding noise of the frame algebra (|x| < 1e-14 m or rad) written as 0.

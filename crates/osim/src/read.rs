@@ -161,6 +161,19 @@ pub struct SContact {
     pub law: ContactParams,
 }
 
+/// A wrap object (geometry kept to estimate the effect of not modelling it).
+#[derive(Clone, Debug)]
+pub struct SWrap {
+    /// OpenSim type (`WrapCylinder`, `WrapEllipsoid`, ...).
+    pub kind: String,
+    /// Body it is fixed on.
+    pub body: String,
+    /// Its frame in the body (translation, X-Y-Z body-fixed rotation).
+    pub frame: Iso,
+    /// Radius \[m\] (cylinders and spheres).
+    pub radius: Option<f64>,
+}
+
 /// A coordinate actuator.
 #[derive(Clone, Debug)]
 pub struct SActuator {
@@ -193,8 +206,8 @@ pub struct Source {
     pub contacts: Vec<SContact>,
     /// Actuators.
     pub actuators: Vec<SActuator>,
-    /// Wrap objects: name -> (type, body).
-    pub wraps: HashMap<String, (String, String)>,
+    /// Wrap objects by name.
+    pub wraps: HashMap<String, SWrap>,
     /// What was not imported, and inexact readings.
     pub warnings: Vec<Warning>,
     /// Inexact readings (e.g. GCVSpline as a cubic spline).
@@ -398,10 +411,16 @@ impl<'a, 'i> Reader<'a, 'i> {
                 inertia,
             });
             for w in set_objects(b, "WrapObjectSet") {
-                self.src.wraps.insert(
-                    name(w).to_string(),
-                    (w.tag_name().name().to_string(), n.to_string()),
-                );
+                let wrap = SWrap {
+                    kind: w.tag_name().name().to_string(),
+                    body: n.to_string(),
+                    frame: Iso {
+                        r: body_xyz(xml::fixed(doc, w, "xyz_body_rotation", Some([0.0; 3]))?),
+                        p: xml::fixed(doc, w, "translation", Some([0.0; 3]))?,
+                    },
+                    radius: xml::numbers_opt(doc, w, "radius")?.and_then(|v| v.first().copied()),
+                };
+                self.src.wraps.insert(name(w).to_string(), wrap);
             }
         }
         Ok(())

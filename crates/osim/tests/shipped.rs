@@ -188,6 +188,21 @@ fn arm26_import_reproduces_the_shipped_model() {
         .filter(|w| w.message.contains("wrap object"))
         .count();
     assert_eq!(wraps, 5);
+    // The elbow cylinder TRI is estimated as problems/models/SOURCE.md states from the
+    // independent reader: up to 6.1 mm for the triceps, 6.7 mm for BRA.
+    for a in imp
+        .report
+        .approximations
+        .iter()
+        .filter(|a| a.message.contains("wrap cylinder TRI "))
+    {
+        let bound = if a.subject == "muscle BRA" {
+            6.7e-3
+        } else {
+            6.1e-3
+        };
+        assert!(a.size < bound && a.size > 0.9 * bound, "{a}");
+    }
     // Provenance.
     let src = imp.description.source.as_ref().unwrap();
     assert_eq!(src.sha256.len(), 64);
