@@ -856,11 +856,7 @@ pub fn build(
         if g == 0 {
             rep.warnings.push(Warning {
                 kind: WarningKind::NotImported,
-                at: crate::Location {
-                    path: format!("/contactgeometryset/{}", c.name),
-                    line: 0,
-                    column: 0,
-                },
+                at: c.at.clone(),
                 message: format!(
                     "contact sphere `{}` is fixed to ground: not imported",
                     c.name
@@ -880,11 +876,7 @@ pub fn build(
         if hq[a.coord].is_none() {
             rep.warnings.push(Warning {
                 kind: WarningKind::NotImported,
-                at: crate::Location {
-                    path: format!("/forceset/{}", a.name),
-                    line: 0,
-                    column: 0,
-                },
+                at: a.at.clone(),
                 message: format!(
                     "coordinate actuator `{}` drives `{}`, which is locked: not imported",
                     a.name, src.coords[a.coord].name

@@ -159,6 +159,8 @@ pub struct SContact {
     pub radius: f64,
     /// Force law.
     pub law: ContactParams,
+    /// The force element.
+    pub at: Location,
 }
 
 /// A wrap object (geometry kept to estimate the effect of not modelling it).
@@ -185,6 +187,8 @@ pub struct SActuator {
     pub optimal_force: f64,
     /// Control range.
     pub control_range: [f64; 2],
+    /// Where it is written.
+    pub at: Location,
 }
 
 /// The source model as written.
@@ -881,6 +885,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                             xml::number(doc, f, "min_control", Some(-1.0))?.max(-1e6),
                             xml::number(doc, f, "max_control", Some(1.0))?.min(1e6),
                         ],
+                        at: location(doc, f),
                     });
                 }
                 "SmoothSphereHalfSpaceForce" => {
@@ -903,6 +908,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                         location: sphere.1,
                         radius: sphere.2,
                         law,
+                        at: location(doc, f),
                     });
                 }
                 "HuntCrossleyForce" => {
@@ -946,6 +952,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                                     location: sphere.1,
                                     radius: sphere.2,
                                     law,
+                                    at: location(doc, p),
                                 });
                             } else if !half_spaces.contains_key(g) {
                                 return Err(self.missing_ref(p, g, "contact geometry"));
