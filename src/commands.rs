@@ -27,6 +27,7 @@ pub fn run(cli: Cli) -> Result<()> {
             a.quiet,
             a.synthesize.as_deref(),
         ),
+        Command::Import(a) => crate::import::run_command(&a),
     }
 }
 
