@@ -11,8 +11,11 @@ use crate::step::Activity;
 
 /// Cyclic Jacobi eigen-decomposition of the symmetric `k x k` column-major matrix `a`
 /// (overwritten: its diagonal ends up holding the eigenvalues); `v` receives the eigenvectors
-/// as columns. Jacobi is chosen over nalgebra's `SymmetricEigen` because it runs in place
-/// without allocating, and is accurate for the small blocks (k <~ 20) collocation produces.
+/// as columns. Kept by hand over faer's `self_adjoint_evd` (benches/block_eigen.rs, medians
+/// with faer's workspace preallocated, 2-core machine under load): Jacobi 1.4 / 11 / 53 / 176 us
+/// versus faer 3.0 / 12 / 42 / 104 us at k = 4 / 8 / 16 / 24. The examples' blocks are small
+/// (gait2d_track: 1475 of 1725 blocks have k <= 5, 50 have k = 18 or 27; arm26 and pendulum
+/// k <= 6), where Jacobi is 1.1-2.2x faster; faer would save ~1 % on gait2d's 50 large ones.
 pub fn jacobi_eigen(k: usize, a: &mut [f64], v: &mut [f64]) {
     debug_assert!(a.len() >= k * k && v.len() >= k * k);
     v[..k * k].fill(0.0);
