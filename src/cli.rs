@@ -125,7 +125,12 @@ pub struct SimulateArgs {
 #[derive(Debug, Args)]
 pub struct CurvesArgs {
     /// Output directory (created if missing).
-    #[arg(long, value_name = "DIR", required_unless_present = "list_muscles")]
+    #[arg(
+        short = 'o',
+        long,
+        value_name = "DIR",
+        required_unless_present = "list_muscles"
+    )]
     pub out: Option<PathBuf>,
     /// A muscle of the built-in library, e.g. `gait10dof18musc/soleus_r` (or an unambiguous
     /// muscle name such as `soleus`).

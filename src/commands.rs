@@ -90,7 +90,19 @@ fn curves(args: CurvesArgs) -> Result<()> {
     let Some(out) = args.out else {
         anyhow::bail!("--out DIR is required");
     };
-    let inputs = CurveInputs::from_args(args.muscle.as_deref(), args.params.as_deref())?;
+    // Bad input is exit 3 as in the other commands, named by the argument it came from.
+    let arg = if args.muscle.is_some() {
+        "--muscle"
+    } else {
+        "--params"
+    };
+    let inputs =
+        CurveInputs::from_args(args.muscle.as_deref(), args.params.as_deref()).map_err(|e| {
+            Failure::Input(Box::new(hilltop_problem::Diagnostic::file(
+                arg,
+                e.to_string(),
+            )))
+        })?;
     let files = write_curves(&out, &inputs)?;
     println!(
         "hilltop curves ({}): wrote {} files to {}",

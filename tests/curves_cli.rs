@@ -271,11 +271,22 @@ fn bad_input_gives_clear_errors() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("missing.toml"), "{err}");
 
-    let r = hilltop(&["curves", "--out", o, "--muscle", "solues"]);
+    // Bad input exits 3 like every other command (issue 13, item 9: it was 1), named by its
+    // argument; `-o` is the short form of `--out` as in solve/simulate/fit.
+    let r = hilltop(&["curves", "-o", o, "--muscle", "solues"]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        !r.status.success() && err.contains("unknown muscle `solues`"),
+        err.contains("error: --muscle: unknown muscle `solues`"),
         "{err}"
+    );
+    assert_eq!(r.status.code(), Some(3), "{err}");
+    std::fs::write(&file, "f_max = 800.0\nlopt = 0.1\n").unwrap();
+    let r = hilltop(&["curves", "-o", o, "--params", file.to_str().unwrap()]);
+    assert_eq!(
+        r.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
     );
 
     let r = hilltop(&[
