@@ -65,7 +65,8 @@
 //! Hessian strategy, scaling, convexification, line search and QP (`qp_max_iter`, `qp_tol`,
 //! `qp_adaptive_tol`, `qp_active_set`, `qp_linear_solver`) parameters. Observers ([`SqpObserver`], e.g. [`IterationPrinter`]) see every
 //! iteration and can stop the solve; [`SqpSolver::set_cancel_flag`] takes an
-//! `Arc<AtomicBool>` (Ctrl-C).
+//! `Arc<AtomicBool>` (Ctrl-C), checked every iteration and after every interior-point iteration
+//! of a QP solve.
 //!
 //! ## Statuses
 //! [`SqpStatus`]: `Converged`, `Acceptable`, `IterationLimit`, `TimeLimit`,

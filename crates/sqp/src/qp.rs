@@ -298,8 +298,6 @@ pub(crate) struct ClarabelQp {
     tol: f64,
     /// Checked by Clarabel after every interior-point iteration ([`Self::set_cancel_flag`]).
     cancel: Option<Arc<AtomicBool>>,
-    /// Whether the built solver carries the cancel callback.
-    callback_set: bool,
 }
 
 impl ClarabelQp {
@@ -353,15 +351,21 @@ impl ClarabelQp {
             refine: false,
             tol,
             cancel: None,
-            callback_set: false,
         }
     }
 
     /// A flag Clarabel checks after every interior-point iteration: once set, the solve ends
     /// with `CallbackTerminated` (a run stops within one iteration, not one QP).
     pub fn set_cancel_flag(&mut self, flag: Arc<AtomicBool>) {
+        if let Some(s) = self.solver.as_mut() {
+            Self::install_cancel(s, &flag);
+        }
         self.cancel = Some(flag);
-        self.callback_set = false;
+    }
+
+    fn install_cancel(s: &mut DefaultSolver<f64>, flag: &Arc<AtomicBool>) {
+        let flag = flag.clone();
+        s.set_termination_callback(move |_| flag.load(Ordering::Relaxed));
     }
 
     /// Sets the gap and feasibility tolerance of the following solves.
@@ -387,7 +391,7 @@ impl ClarabelQp {
         );
         set_tolerances(&mut self.settings, self.tol);
         self.settings.iterative_refinement_enable = self.refine;
-        let solver = DefaultSolver::new(
+        let mut solver = DefaultSolver::new(
             &p,
             &self.q,
             &a,
@@ -396,9 +400,11 @@ impl ClarabelQp {
             self.settings.clone(),
         )
         .map_err(|e| e.to_string())?;
+        if let Some(flag) = &self.cancel {
+            Self::install_cancel(&mut solver, flag);
+        }
         self.solver = Some(solver);
         self.rebuild = false;
-        self.callback_set = false;
         Ok(())
     }
 
@@ -424,13 +430,6 @@ impl ClarabelQp {
             }
         }
         let s = self.solver.as_mut().expect("solver built");
-        if !self.callback_set
-            && let Some(flag) = &self.cancel
-        {
-            let flag = flag.clone();
-            s.set_termination_callback(move |_| flag.load(Ordering::Relaxed));
-            self.callback_set = true;
-        }
         s.solve();
         let sol = &s.solution;
         Ok(QpOutcome {

@@ -845,7 +845,11 @@ impl<N: Nlp> SqpSolver<N> {
                 dfix[j]
             };
         }
-        j_mul(&self.jp, &self.w.jv, dfix, &mut a.res[n..]);
+        if soc {
+            // (Otherwise computed by the release check above; the factorization and `sym_mul`
+            // leave `a.res[n..]` alone.)
+            j_mul(&self.jp, &self.w.jv, dfix, &mut a.res[n..]);
+        }
         for i in 0..m {
             let r = match ca[i] {
                 0 => 0.0,
