@@ -54,52 +54,8 @@ fn muscle_desc(m: &OsimMuscle, path: PathDesc) -> MuscleDesc {
     }
 }
 
-/// Rewrites runs of `[[muscle.path.terms]]` / `[[muscle.path.points]]` tables as one inline
-/// array (one table per line), which keeps the files readable.
-fn compact(text: &str) -> String {
-    let mut out = String::new();
-    let mut lines = text.lines().peekable();
-    while let Some(line) = lines.next() {
-        let key = match line.trim() {
-            "[[muscle.path.terms]]" => "terms",
-            "[[muscle.path.points]]" => "points",
-            _ => {
-                out.push_str(line);
-                out.push('\n');
-                continue;
-            }
-        };
-        let header = line.trim().to_string();
-        let mut items = Vec::new();
-        let mut current = vec![];
-        loop {
-            match lines.peek() {
-                Some(l) if l.trim().is_empty() => {
-                    lines.next();
-                }
-                Some(l) if l.trim() == header => {
-                    lines.next();
-                    items.push(std::mem::take(&mut current));
-                }
-                Some(l) if !l.trim_start().starts_with('[') => {
-                    current.push(l.trim().to_string());
-                    lines.next();
-                }
-                _ => break,
-            }
-        }
-        items.push(current);
-        out.push_str(&format!("{key} = [\n"));
-        for it in items {
-            out.push_str(&format!("    {{ {} }},\n", it.join(", ")));
-        }
-        out.push_str("]\n\n");
-    }
-    out
-}
-
 fn write(rel: &str, header: &str, d: &ModelDescription) {
-    let text = compact(&d.to_toml_string().unwrap());
+    let text = d.to_toml_readable().unwrap();
     // Check that it loads, unchanged, before writing.
     let back = hilltop_body::Model::from_toml_str(&text).unwrap();
     assert_eq!(back.description(), d);

@@ -493,9 +493,84 @@ impl ModelDescription {
         toml::to_string(self).map_err(|e| ParseError::Serialize(e.to_string()))
     }
 
+    /// [`Self::to_toml_string`] laid out for reading: path points and polynomial terms one
+    /// inline table per line, `[source]` string arrays one element per line (the shipped model
+    /// files and `hilltop import` use it).
+    pub fn to_toml_readable(&self) -> Result<String, ParseError> {
+        Ok(compact(&self.to_toml_string()?))
+    }
+
     /// Checks names, references and values; the first problem is reported with what was found
     /// and what was expected. [`crate::Model::new`] calls this.
     pub fn validate(&self) -> Result<(), ModelError> {
         crate::validate::validate(self)
     }
+}
+
+/// Rewrites runs of `[[muscle.path.terms]]` / `[[muscle.path.points]]` tables as one inline
+/// array (one table per line), and long `[source]` string arrays one element per line.
+fn compact(text: &str) -> String {
+    let mut out = String::new();
+    let mut lines = text.lines().peekable();
+    while let Some(line) = lines.next() {
+        // Long string arrays of [source]: one element per line.
+        if let Some(rest) = ["approximations = [\"", "warnings = [\""]
+            .iter()
+            .find_map(|k| line.strip_prefix(k).map(|r| (k, r)))
+        {
+            let (key, body) = rest;
+            let body = body.strip_suffix("\"]").unwrap_or(body);
+            out.push_str(&key[..key.len() - 1]);
+            out.push('\n');
+            let mut start = 0;
+            let bytes = body.as_bytes();
+            let mut i = 0;
+            while i + 3 < bytes.len() + 1 {
+                if body[i..].starts_with("\", \"") && (i == 0 || bytes[i - 1] != b'\\') {
+                    out.push_str(&format!("    \"{}\",\n", &body[start..i]));
+                    start = i + 4;
+                    i += 4;
+                } else {
+                    i += 1;
+                }
+            }
+            out.push_str(&format!("    \"{}\",\n]\n", &body[start..]));
+            continue;
+        }
+        let key = match line.trim() {
+            "[[muscle.path.terms]]" => "terms",
+            "[[muscle.path.points]]" => "points",
+            _ => {
+                out.push_str(line);
+                out.push('\n');
+                continue;
+            }
+        };
+        let header = line.trim().to_string();
+        let mut items = Vec::new();
+        let mut current = vec![];
+        loop {
+            match lines.peek() {
+                Some(l) if l.trim().is_empty() => {
+                    lines.next();
+                }
+                Some(l) if l.trim() == header => {
+                    lines.next();
+                    items.push(std::mem::take(&mut current));
+                }
+                Some(l) if !l.trim_start().starts_with('[') => {
+                    current.push(l.trim().to_string());
+                    lines.next();
+                }
+                _ => break,
+            }
+        }
+        items.push(current);
+        out.push_str(&format!("{key} = [\n"));
+        for it in items {
+            out.push_str(&format!("    {{ {} }},\n", it.join(", ")));
+        }
+        out.push_str("]\n\n");
+    }
+    out
 }

@@ -219,7 +219,7 @@ impl Import {
     pub fn to_toml(&self) -> Result<String, OsimError> {
         let body = self
             .description
-            .to_toml_string()
+            .to_toml_readable()
             .map_err(|e| OsimError::Planar(e.to_string()))?;
         let src = self.description.source.as_ref();
         let st = &self.settings;
@@ -244,7 +244,7 @@ impl Import {
             opts.iter().map(|o| format!(" {o}")).collect::<String>(),
             src.map_or("?", |s| s.sha256.as_str()),
         );
-        Ok(format!("{header}{}", compact(&body)))
+        Ok(format!("{header}{body}"))
     }
 }
 
@@ -262,72 +262,4 @@ pub fn import(text: &str, file: &str, settings: &ImportSettings) -> Result<Impor
         return Err(OsimError::Strict(out.report.warnings));
     }
     Ok(out)
-}
-
-/// Rewrites runs of `[[muscle.path.terms]]` / `[[muscle.path.points]]` tables as one inline
-/// array (one table per line), which keeps model files readable.
-pub fn compact(text: &str) -> String {
-    let mut out = String::new();
-    let mut lines = text.lines().peekable();
-    while let Some(line) = lines.next() {
-        // Long string arrays of [source]: one element per line.
-        if let Some(rest) = ["approximations = [\"", "warnings = [\""]
-            .iter()
-            .find_map(|k| line.strip_prefix(k).map(|r| (k, r)))
-        {
-            let (key, body) = rest;
-            let body = body.strip_suffix("\"]").unwrap_or(body);
-            out.push_str(&key[..key.len() - 1]);
-            out.push('\n');
-            let mut start = 0;
-            let bytes = body.as_bytes();
-            let mut i = 0;
-            while i + 3 < bytes.len() + 1 {
-                if body[i..].starts_with("\", \"") && (i == 0 || bytes[i - 1] != b'\\') {
-                    out.push_str(&format!("    \"{}\",\n", &body[start..i]));
-                    start = i + 4;
-                    i += 4;
-                } else {
-                    i += 1;
-                }
-            }
-            out.push_str(&format!("    \"{}\",\n]\n", &body[start..]));
-            continue;
-        }
-        let key = match line.trim() {
-            "[[muscle.path.terms]]" => "terms",
-            "[[muscle.path.points]]" => "points",
-            _ => {
-                out.push_str(line);
-                out.push('\n');
-                continue;
-            }
-        };
-        let header = line.trim().to_string();
-        let mut items = Vec::new();
-        let mut current = vec![];
-        loop {
-            match lines.peek() {
-                Some(l) if l.trim().is_empty() => {
-                    lines.next();
-                }
-                Some(l) if l.trim() == header => {
-                    lines.next();
-                    items.push(std::mem::take(&mut current));
-                }
-                Some(l) if !l.trim_start().starts_with('[') => {
-                    current.push(l.trim().to_string());
-                    lines.next();
-                }
-                _ => break,
-            }
-        }
-        items.push(current);
-        out.push_str(&format!("{key} = [\n"));
-        for it in items {
-            out.push_str(&format!("    {{ {} }},\n", it.join(", ")));
-        }
-        out.push_str("]\n\n");
-    }
-    out
 }
