@@ -109,6 +109,31 @@ impl Model {
         }
     }
 
+    /// Ground-frame positions `[x, y, z]` \[m\] of muscle m's path points at `q`, origin to
+    /// insertion (z is the constant out-of-plane coordinate), for drawing; `None` for moment-arm
+    /// and polynomial paths, which have no geometry. The 3D polyline's length is
+    /// [`Model::muscle_length`].
+    pub fn muscle_path_points(&self, m: usize, q: &[f64]) -> Option<Vec<[f64; 3]>> {
+        let Path::ViaPoints { reference, points } = &self.muscles[m].path else {
+            return None;
+        };
+        let start = match reference {
+            Some(b) => self.body_pose(q, *b),
+            None => Pose::identity(),
+        };
+        Some(
+            points
+                .iter()
+                .map(|p| {
+                    let xy = self
+                        .walk_chain(start, &p.chain, q, |_, _| {})
+                        .point_f64(p.local);
+                    [xy[0], xy[1], p.z]
+                })
+                .collect(),
+        )
+    }
+
     /// Muscle-tendon length `L_m(q)` \[m\] (Eqs. 36 or 38). Generic, no allocation.
     pub fn muscle_length<T: Scalar>(&self, m: usize, q: &[T]) -> T {
         self.path_eval(m, q, |_, _| {})

@@ -607,3 +607,65 @@ fn reference_kinematics_and_grf_load() {
     assert_eq!(fy[0], 518.9919061);
     assert!(grf.column("ground_force_x_vy").is_err());
 }
+
+/// `muscle_path_points` (drawn by `hilltop animate`) against two independent routes: each point
+/// is the model file's point mapped by `point_position` (the body's ground pose), and the 3D
+/// polyline through them has the path length `muscle_length` computes in the reference frame.
+/// Paths without geometry return `None`.
+#[test]
+fn muscle_path_points_lie_on_the_bodies_and_give_the_length() {
+    let mut rng = Rng(0x5eed_a11e);
+    for name in ["arm26", "gait2d", "pendulum"] {
+        let model = load(name);
+        let ranges: Vec<[f64; 2]> = model
+            .coordinates()
+            .iter()
+            .map(|c| {
+                if c.range[0].is_finite() && c.range[1].is_finite() {
+                    c.range
+                } else {
+                    [-1.0, 1.0]
+                }
+            })
+            .collect();
+        for _ in 0..20 {
+            let q: Vec<f64> = ranges.iter().map(|r| rng.range(*r)).collect();
+            for (m, desc) in model.description().muscles.iter().enumerate() {
+                let pts = model.muscle_path_points(m, &q);
+                let PathDesc::ViaPoints { points } = &desc.path else {
+                    assert!(pts.is_none(), "{name}/{}: no geometry", desc.name);
+                    continue;
+                };
+                let pts = pts.expect("via points have geometry");
+                assert_eq!(pts.len(), points.len());
+                for (p, d) in pts.iter().zip(points) {
+                    let xy = if d.body == GROUND {
+                        d.location
+                    } else {
+                        model.point_position(&q, model.body_index(&d.body).unwrap(), d.location)
+                    };
+                    assert!(
+                        (p[0] - xy[0]).abs() < 1e-12 && (p[1] - xy[1]).abs() < 1e-12,
+                        "{name}/{}: {p:?} vs {xy:?}",
+                        desc.name
+                    );
+                }
+                let length: f64 = pts
+                    .windows(2)
+                    .map(|w| {
+                        ((w[1][0] - w[0][0]).powi(2)
+                            + (w[1][1] - w[0][1]).powi(2)
+                            + (w[1][2] - w[0][2]).powi(2))
+                        .sqrt()
+                    })
+                    .sum();
+                let expected = model.muscle_length(m, &q);
+                assert!(
+                    (length - expected).abs() < 1e-12,
+                    "{name}/{}: polyline {length} vs muscle_length {expected}",
+                    desc.name
+                );
+            }
+        }
+    }
+}
