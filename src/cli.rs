@@ -32,6 +32,10 @@ pub enum Command {
     /// Fit muscle parameters to measured joint torques (a fit file); writes parameters with
     /// intervals, warnings, goodness of fit, plots and muscle-parameter files.
     Fit(FitArgs),
+    /// Draw a solution: writes animation.html (self-contained page: skeleton, muscles coloured
+    /// by activation, contact spheres, ground reaction forces; play/pause, time slider) and
+    /// strobe.svg (key frames overlaid) from a `hilltop solve` output directory.
+    Animate(AnimateArgs),
     /// Import an OpenSim 4.x model (.osim) as a Hilltop model file (TOML); prints what was not
     /// imported and every approximation with its size (docs/import.md).
     Import(crate::import::ImportArgs),
@@ -79,6 +83,24 @@ pub struct SolveArgs {
     /// Do not print the iteration table.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Also write animation.html and strobe.svg (as `hilltop animate`).
+    #[arg(long)]
+    pub animate: bool,
+}
+
+/// Arguments of `hilltop animate`.
+#[derive(Debug, Args)]
+pub struct AnimateArgs {
+    /// A `hilltop solve` output directory (summary.json, solution.sto).
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
+    /// The problem file (default: `problem_file` of DIR/summary.json, a path relative to the
+    /// directory `hilltop solve` ran in).
+    #[arg(long, value_name = "FILE")]
+    pub problem: Option<PathBuf>,
+    /// Where to write the two files (default: DIR).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `hilltop simulate`.

@@ -7,12 +7,14 @@ use std::time::Duration;
 
 use anyhow::Result;
 use hilltop_problem::Problem;
+use hilltop_problem::animate::{Scene, load_solution_dir};
+use hilltop_problem::animation;
 use hilltop_problem::curves::{CurveInputs, write_curves};
 use hilltop_problem::exit::Failure;
 use hilltop_problem::simulate::{self, ControlSource, SimulateOptions};
 use hilltop_problem::solve::{self, RunResult};
 
-use crate::cli::{CheckArgs, Cli, Command, CurvesArgs, SimulateArgs, SolveArgs};
+use crate::cli::{AnimateArgs, CheckArgs, Cli, Command, CurvesArgs, SimulateArgs, SolveArgs};
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
@@ -28,6 +30,7 @@ pub fn run(cli: Cli) -> Result<()> {
             a.synthesize.as_deref(),
         ),
         Command::Import(a) => crate::import::run_command(&a),
+        Command::Animate(a) => animate(&a),
     }
 }
 
@@ -60,7 +63,17 @@ fn solve(args: SolveArgs) -> Result<()> {
     };
     let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
     let total = t0.elapsed();
-    let files = solve::write_outputs(&p, &r, &dir, total)?;
+    let mut files = solve::write_outputs(&p, &r, &dir, total)?;
+    if args.animate {
+        let tr = r.last().trajectories.first();
+        let scene = tr
+            .map(|tr| Scene::of_problem(&p, tr))
+            .transpose()
+            .map_err(anyhow::Error::msg)?;
+        if let Some(scene) = scene {
+            files.extend(animation::write(&scene, &dir)?);
+        }
+    }
     print_summary(&p, &r, &dir, &files, total);
     match solve::exit_code(&p, &r) {
         crate::exit::SUCCESS => Ok(()),
@@ -77,6 +90,41 @@ fn solve(args: SolveArgs) -> Result<()> {
         ))
         .into()),
     }
+}
+
+/// `hilltop animate`: read a solve output directory, write animation.html and strobe.svg.
+/// Exit code 3 when the directory, its summary, solution or problem file is unusable.
+fn animate(args: &AnimateArgs) -> Result<()> {
+    let solved = load_solution_dir(&args.dir, args.problem.as_deref())?;
+    for w in &solved.warnings {
+        eprintln!("warning: {w}");
+    }
+    let p = &solved.problem;
+    let scene = Scene::of_problem(p, &solved.trajectory).map_err(|m| {
+        Failure::from(hilltop_problem::Diagnostic::file(
+            &args.dir.join("solution.sto").display().to_string(),
+            m,
+        ))
+    })?;
+    let out = args.out.as_deref().unwrap_or(&args.dir);
+    let files = animation::write(&scene, out)?;
+    let t = |k: usize| scene.frames.get(k).map_or(0.0, |f| f.time);
+    println!(
+        "hilltop animate {}: {} frames, t = {} .. {} s; wrote {} to {}",
+        p.name,
+        scene.frames.len(),
+        t(0),
+        t(scene.frames.len().saturating_sub(1)),
+        files.join(", "),
+        out.display()
+    );
+    if !scene.undrawn_muscles.is_empty() {
+        println!(
+            "  not drawn (no path geometry): {}",
+            scene.undrawn_muscles.join(", ")
+        );
+    }
+    Ok(())
 }
 
 /// `hilltop curves`: the chapter's muscle curves.

@@ -23,6 +23,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod animate;
+pub mod animation;
 pub mod build;
 pub mod curves;
 pub mod diag;
