@@ -32,13 +32,16 @@ pub enum Command {
     /// Fit muscle parameters to measured joint torques (a fit file); writes parameters with
     /// intervals, warnings, goodness of fit, plots and muscle-parameter files.
     Fit(FitArgs),
-    /// Draw a solution: writes animation.html (self-contained page: skeleton, muscles coloured
-    /// by activation, contact spheres, ground reaction forces; play/pause, time slider) and
-    /// strobe.svg (key frames overlaid) from a `hilltop solve` output directory.
-    Animate(AnimateArgs),
     /// Import an OpenSim 4.x model (.osim) as a Hilltop model file (TOML); prints what was not
     /// imported and every approximation with its size (docs/import.md).
     Import(crate::import::ImportArgs),
+    /// Draw a solution (a `hilltop solve` output directory): animation.html (play/pause, time
+    /// slider) and strobe.svg (key frames overlaid).
+    ///
+    /// The page is self-contained (inline SVG and JavaScript): the skeleton's segments, muscle
+    /// paths coloured by activation, contact spheres, ground reaction force arrows and the
+    /// ground; `animation.html#t=SECONDS` shows one time, paused.
+    Animate(AnimateArgs),
 }
 
 /// Arguments of `hilltop fit`.

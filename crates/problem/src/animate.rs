@@ -244,6 +244,13 @@ impl Scene {
     }
 }
 
+/// An input error at summary.json's `problem_file` field.
+fn field_error(file: &Path, message: String) -> Failure {
+    let mut d = Diagnostic::file(&file.display().to_string(), message);
+    d.field = "problem_file".into();
+    Failure::from(d)
+}
+
 /// A solution read back from a `hilltop solve` output directory.
 #[derive(Debug)]
 pub struct SolvedDir {
@@ -284,19 +291,17 @@ pub fn load_solution_dir(dir: &Path, problem: Option<&Path>) -> Result<SolvedDir
         (Some(p), _) => p.to_path_buf(),
         (None, Some(r)) => PathBuf::from(r),
         (None, None) => {
-            return Err(input(
+            return Err(field_error(
                 &sum_path,
-                "field `problem_file`: missing; expected the problem file's path (or give \
-                 --problem FILE)"
-                    .into(),
+                "missing; expected the problem file's path (or give --problem FILE)".into(),
             ));
         }
     };
     if problem.is_none() && !problem_path.exists() {
-        return Err(input(
+        return Err(field_error(
             &sum_path,
             format!(
-                "field `problem_file`: `{}` does not exist (the path is as given to `hilltop \
+                "`{}` does not exist (the path is as given to `hilltop \
                  solve`, relative to the directory it ran in); run from there or give --problem \
                  FILE",
                 problem_path.display()
