@@ -2,8 +2,9 @@
 //! column ([`diag`]), resolution into a checked [`Problem`] ([`load`], [`from_text`]), the
 //! optimal-control problem and initial guess built from it ([`build_ocp`], [`build_guess`]),
 //! the staged solve ([`solve::run_stages`]), forward simulation and the re-simulation check
-//! ([`simulate`]), the muscle curves ([`curves`]), and the writers ([`sto`] for OpenSim
-//! storage files, [`output`] for CSV and atomic files, [`plot`] for SVG).
+//! ([`simulate`]), the muscle curves ([`curves`]), the geometry of a solution for drawing
+//! ([`animate`]), and the writers ([`sto`] for OpenSim storage files, [`output`] for CSV and
+//! atomic files, [`plot`] for SVG, [`animation`] for `animation.html` and `strobe.svg`).
 //!
 //! The format is documented key by key in `docs/problem-format.md`.
 //!
