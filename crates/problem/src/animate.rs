@@ -352,3 +352,79 @@ pub fn load_solution_dir(dir: &Path, problem: Option<&Path>) -> Result<SolvedDir
         warnings,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gait2d() -> Model {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let text = std::fs::read_to_string(root.join("problems/models/gait2d.toml")).unwrap();
+        Model::from_toml_str(&text).unwrap()
+    }
+
+    fn trajectory(states: Vec<Vec<f64>>, names: Vec<String>) -> Trajectory {
+        let n = states.len();
+        Trajectory {
+            phase: String::new(),
+            duration: 1.0,
+            time: (0..n).map(|k| k as f64).collect(),
+            state_names: names,
+            states,
+            point_time: vec![],
+            control_names: vec![],
+            controls: vec![],
+            state_derivatives: vec![],
+            parameters: vec![],
+        }
+    }
+
+    /// gait2d at its default pose: segment lines per body as documented (trunk: 2 hips + COM;
+    /// shank: ankle + COM; foot: 2 spheres + COM + sole), the sole joins the sphere centres the
+    /// model file gives (mapped by the body pose), ground 0, weight m g, and the contact forces
+    /// those of the contact law at zero speed (speeds missing from the trajectory).
+    #[test]
+    fn gait2d_scene_at_the_default_pose() {
+        let model = gait2d();
+        let q = model.default_q();
+        let names: Vec<String> = model.coordinates().iter().map(|c| c.name.clone()).collect();
+        let tr = trajectory(vec![q.clone()], names);
+        let scene = Scene::new("g", &model, &tr).unwrap();
+        let f = &scene.frames[0];
+        let count = |b: &str| f.segments[model.body_index(b).unwrap()].len();
+        assert_eq!(
+            (count("trunk"), count("tibia_r"), count("foot_l")),
+            (3, 2, 4)
+        );
+        let foot = model.body_index("foot_r").unwrap();
+        let heel = model.point_position(&q, foot, [-0.013264564329800305, -0.027903285126926802]);
+        let toe = model.point_position(&q, foot, [0.13283723105254808, -0.0539928914452033]);
+        assert_eq!(f.segments[foot][3], [heel, toe]);
+        assert_eq!(scene.ground, 0.0);
+        assert!((scene.weight - model.total_mass() * 9.80665).abs() < 1e-9);
+        assert_eq!(scene.muscles.len() + scene.undrawn_muscles.len(), 18);
+        assert_eq!(scene.undrawn_muscles.len(), 6, "the polynomial paths");
+        assert!(
+            f.muscles.iter().all(|(_, a)| a.is_nan()),
+            "no activation states"
+        );
+        let zero = vec![0.0; model.nq()];
+        for (c, cf) in f.contacts.iter().enumerate() {
+            let law = model.contact_force(c, &q, &zero);
+            assert_eq!(cf.force, [law.friction, law.normal]);
+            assert_eq!(cf.point, law.point);
+        }
+        let b = scene.bounds();
+        assert!(b[1] <= heel[1] - 0.035 && b[3] >= f.coms[0][1]);
+    }
+
+    #[test]
+    fn a_missing_coordinate_is_named() {
+        let model = gait2d();
+        let tr = trajectory(vec![vec![0.0]], vec!["pelvis_tx".into()]);
+        assert_eq!(
+            Scene::new("g", &model, &tr).unwrap_err(),
+            "the solution has no state `pelvis_ty` (coordinate of model `gait2d`)"
+        );
+    }
+}

@@ -493,3 +493,20 @@ pub fn write(scene: &Scene, dir: &Path) -> Result<Vec<String>> {
     write_atomic(&dir.join("strobe.svg"), strobe_svg(scene).as_bytes())?;
     Ok(vec!["animation.html".into(), "strobe.svg".into()])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn documented_colours_and_key_frames() {
+        assert_eq!(activation_colour(0.0), "#cbd5e1");
+        assert_eq!(activation_colour(1.0), "#dc2626");
+        assert_eq!(activation_colour(2.0), "#dc2626");
+        assert_eq!(activation_colour(f64::NAN), "#9ca3af");
+        assert_eq!(strobe_colour(0, 8), "#d1d5db");
+        assert_eq!(strobe_colour(7, 8), "#111827");
+        assert_eq!(strobe_frames(51), [0, 7, 14, 21, 29, 36, 43, 50]);
+        assert_eq!(strobe_frames(3), [0, 1, 2]);
+    }
+}
