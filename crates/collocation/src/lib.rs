@@ -25,7 +25,8 @@
 //! parameters last. Constraint rows per phase: for each evaluation point `c` in order, the
 //! trapezoidal defects of interval `c` (state order), the `nx` dynamics rows (model residual
 //! order), the path-constraint rows; then the equilibrium rows, periodicity rows and endpoint
-//! constraint rows.
+//! constraint rows; after every phase, the link rows of each phase to the previous one
+//! ([`Link`]: `x_0` of phase k `=` `x_N` of phase k - 1).
 //!
 //! # Derivatives
 //! Each term instance (term at one evaluation point) is differentiated in its own small set of
@@ -66,8 +67,8 @@ pub use check::{
 pub use error::CollocationError;
 pub use nlp::{CollocationNlp, NlpSizes};
 pub use problem::{
-    Bounds, Constraint, Duration, Goal, Model, Ocp, ParameterInfo, Periodic, Phase, Prior, Tracked,
-    Var, VarInfo,
+    Bounds, Constraint, Duration, Goal, Link, Model, Ocp, ParameterInfo, Periodic, Phase, Prior,
+    Tracked, Var, VarInfo,
 };
 pub use solve::{Solution, solve, solve_nlp, solve_observed};
 pub use term::{LinearTerm, Scalar, Term, TermSpec};

@@ -699,6 +699,42 @@ impl CollocationNlp {
                 }
             }
         }
+        // Links between consecutive phases: x_start of phase k = x_end of phase k - 1.
+        for (pi, ph) in ocp.phases.iter().enumerate().skip(1) {
+            let (lay, prev) = (&phases[pi].layout, &phases[pi - 1].layout);
+            let prev_phase = &ocp.phases[pi - 1];
+            for l in &ph.link {
+                let row = b.add_row(
+                    format!(
+                        "{}: link {} <- {}: {}",
+                        ph.name,
+                        ph.model.states[l.state].name,
+                        prev_phase.name,
+                        prev_phase.model.states[l.previous_state].name
+                    ),
+                    0.0,
+                    0.0,
+                );
+                b.pend.push(Pending {
+                    phase: NONE,
+                    term: Arc::new(LinearTerm::new(2, vec![1.0, -1.0], vec![0.0])),
+                    label: "phase link".into(),
+                    node: 0,
+                    inputs: vec![
+                        Resolved::Combo(vec![(lay.state(0, l.state), 1.0)], false),
+                        Resolved::Combo(
+                            vec![(prev.state(prev.intervals, l.previous_state), 1.0)],
+                            false,
+                        ),
+                    ],
+                    data: Vec::new(),
+                    rows: vec![row],
+                    objective: None,
+                    time_weighted: false,
+                    linear: true,
+                });
+            }
+        }
         for pr in &ocp.priors {
             b.pend.push(Pending {
                 phase: NONE,

@@ -324,6 +324,17 @@ pub struct Periodic {
     pub offset: f64,
 }
 
+/// `x_start[state]` of a phase `= x_end[previous_state]` of the phase before it: continuity
+/// between consecutive phases, or a state mapping (e.g. a left/right swap between gait
+/// half-cycles).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Link {
+    /// State index at this phase's first node.
+    pub state: usize,
+    /// State index at the previous phase's last node.
+    pub previous_state: usize,
+}
+
 /// A constraint `lower <= term(inputs) <= upper`, one row per output.
 #[derive(Clone, Debug)]
 pub struct Constraint {
@@ -414,6 +425,9 @@ pub struct Phase {
     pub equilibrium: Vec<usize>,
     /// Periodicity and symmetry rows.
     pub periodicity: Vec<Periodic>,
+    /// Rows tying this phase's start to the previous phase's end (empty: unlinked; must be
+    /// empty for the first phase).
+    pub link: Vec<Link>,
     /// Goals (summed).
     pub goals: Vec<Goal>,
     /// Path constraints, at every evaluation point.
@@ -435,6 +449,7 @@ impl Phase {
             final_bounds: vec![Bounds::FREE; nx],
             equilibrium: Vec::new(),
             periodicity: Vec::new(),
+            link: Vec::new(),
             goals: Vec::new(),
             path_constraints: Vec::new(),
             endpoint_constraints: Vec::new(),
@@ -809,8 +824,27 @@ impl Ocp {
                 return Err(err(format!("duplicate parameter '{}'", p.name)));
             }
         }
-        for ph in &self.phases {
+        for (k, ph) in self.phases.iter().enumerate() {
             ph.validate()?;
+            if !ph.link.is_empty() {
+                let Some(prev) = k.checked_sub(1).map(|j| &self.phases[j]) else {
+                    return Err(err(format!(
+                        "phase '{}' is the first phase; it has no previous phase to link to",
+                        ph.name
+                    )));
+                };
+                let (nx, np) = (ph.model.states.len(), prev.model.states.len());
+                if let Some(l) = ph
+                    .link
+                    .iter()
+                    .find(|l| l.state >= nx || l.previous_state >= np)
+                {
+                    return Err(err(format!(
+                        "phase '{}': invalid link {l:?} (states: {nx}, previous phase: {np})",
+                        ph.name
+                    )));
+                }
+            }
             for name in &ph.model.parameters {
                 self.parameter(name)?;
             }
