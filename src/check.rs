@@ -1,4 +1,5 @@
-//! `hilltop check`: load and check a problem file, transcribe every stage, print a summary.
+//! `hilltop check`: load and check a problem file, transcribe every stage, print a summary
+//! (with what every name pattern matched).
 
 use std::fmt::Write as _;
 
@@ -38,6 +39,21 @@ pub fn summary(p: &Problem) -> Result<String, Failure> {
         p.dynamics.controls.len(),
         p.labels.control_names.join(", ")
     );
+    // What every pattern matched (a user's `"*_l"` must not silently reach coordinates).
+    for u in &p.patterns {
+        let _ = writeln!(
+            s,
+            "pattern     `{}` at {} ({}): {}",
+            u.pattern,
+            u.at,
+            u.field,
+            if u.matched.is_empty() {
+                "nothing".to_string()
+            } else {
+                u.summary.clone()
+            }
+        );
+    }
     for ph in &p.phases {
         let d = match ph.duration {
             Duration::Fixed(t) => format!("{t} s"),
@@ -48,9 +64,13 @@ pub fn summary(p: &Problem) -> Result<String, Failure> {
                 )
             }
         };
+        let link = match &ph.link {
+            Some(l) => format!(", {} link rows to the previous phase", l.len()),
+            None => String::new(),
+        };
         let _ = writeln!(
             s,
-            "phase       {}: duration {d}, {} equilibrium rows, {} periodicity rows",
+            "phase       {}: duration {d}, {} equilibrium rows, {} periodicity rows{link}",
             ph.name,
             ph.equilibrium.len(),
             ph.periodicity.len()

@@ -35,6 +35,22 @@ fn fixture(dir: &Path) {
         .replace("inertia = 0.05", "inertia = 0.0");
     assert_ne!(massless, pendulum);
     std::fs::write(dir.join("models/massless.toml"), massless).unwrap();
+    // Non-positive masses and muscle lengths, located in the model file (issue 13, finding 7).
+    let negative = pendulum.replace("mass = 4.0", "mass = -1.0");
+    assert_ne!(negative, pendulum);
+    std::fs::write(dir.join("models/negative_mass.toml"), negative).unwrap();
+    let no_fiber = pendulum.replacen("l_opt = 0.08", "l_opt = 0.0", 1);
+    assert_ne!(no_fiber, pendulum);
+    std::fs::write(dir.join("models/no_fiber.toml"), no_fiber).unwrap();
+    let no_tau = pendulum.replacen("ft = 0.5", "ft = 0.5\ntau_act = 0.0", 1);
+    assert_ne!(no_tau, pendulum);
+    std::fs::write(dir.join("models/no_tau.toml"), no_tau).unwrap();
+    // A storage file in degrees (issue 13, finding 7: tracked under `degrees = false`).
+    std::fs::write(
+        dir.join("degrees.sto"),
+        "ref\nversion=1\nnRows=2\nnColumns=2\ninDegrees=yes\nendheader\ntime\tq\n0\t0\n0.6\t57.3\n",
+    )
+    .unwrap();
     std::fs::write(dir.join("short.csv"), "time,q\n0,0\n0.3,0.5\n").unwrap();
     std::fs::write(dir.join("nan.csv"), "time,q\n0,0\n0.3,nan\n0.6,1\n").unwrap();
 }
@@ -126,7 +142,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown phase key",
             BASE.replace("duration = 0.6", "duratoin = 0.6"),
-            "error: bad.toml:7:1: `phase[0].duratoin`: unknown key `duratoin`; did you mean `duration`? (expected one of: `name`, `duration`, `bounds`, `start`, `end`, `equilibrium`, `periodic`)",
+            "error: bad.toml:7:1: `phase[0].duratoin`: unknown key `duratoin`; did you mean `duration`? (expected one of: `name`, `duration`, `bounds`, `start`, `end`, `equilibrium`, `periodic`, `link`)",
         ),
         (
             "unknown solver key",
@@ -245,6 +261,78 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "NaN in a data file",
             with("[[goal]]\ntype = \"track_states\"\nfile = \"nan.csv\"\n"),
             "error: nan.csv:3:1: column `q` is NaN; expected finite numbers",
+        ),
+        // ---- name patterns scoped by kind (issue 13, finding 5)
+        (
+            "pattern across kinds",
+            BASE.replace(
+                "q = [-0.5, 1.5]",
+                "q = [-0.5, 1.5]\n\"muscle1_*\" = [0.0, 1.0]",
+            ),
+            "error: bad.toml:10:1: `phase[0].bounds.\"muscle1_*\"`: pattern `muscle1_*` matches variables of 3 kinds: activations muscle1_a; fiber lengths muscle1_l; excitations muscle1_e; write `activation:muscle1_*` or `fiber:muscle1_*` or `excitation:muscle1_*` for one kind (or `any:muscle1_*` for all of them)",
+        ),
+        (
+            "unknown kind prefix",
+            BASE.replace(
+                "q = [-0.5, 1.5]",
+                "q = [-0.5, 1.5]\n\"fibre:*_l\" = [0.3, 1.7]",
+            ),
+            "error: bad.toml:10:1: `phase[0].bounds.\"fibre:*_l\"`: unknown kind `fibre` in `fibre:*_l`; expected `<kind>:<pattern>` with kind one of `coordinate`, `speed`, `activation`, `fiber`, `excitation`, `actuator`, `parameter`, or `any`",
+        ),
+        (
+            "scoped pattern of the wrong kind",
+            BASE.replace(
+                "q = [-0.5, 1.5]",
+                "q = [-0.5, 1.5]\n\"speed:*_a\" = [0.0, 1.0]",
+            ),
+            "error: bad.toml:10:1: `phase[0].bounds.\"speed:*_a\"`: pattern `speed:*_a` matches no variable of kind `speed` (speeds: q_dot)",
+        ),
+        (
+            "scoped name of the wrong kind",
+            BASE.replace("q = 0.0", "\"coordinate:q_dot\" = 0.0"),
+            "error: bad.toml:11:1: `phase[0].start.\"coordinate:q_dot\"`: `q_dot` is not a state of kind `coordinate` (coordinates: q)",
+        ),
+        // ---- linked phases (issue 13, finding 6)
+        (
+            "link on the first phase",
+            BASE.replace("duration = 0.6", "duration = 0.6\nlink = \"states\""),
+            "error: bad.toml:8:8: `phase[0].link`: the first phase has no previous phase to link to; `link` applies from the second `[[phase]]` on (the link of phase k ties its start to the end of phase k - 1)",
+        ),
+        (
+            "unknown link",
+            with("[[phase]]\nname = \"b\"\nduration = 0.2\nlink = \"continuous\"\n"),
+            "error: bad.toml:17:8: `phase[1].link`: expected `\"states\"` (every state continuous, the default), `\"none\"` (unlinked) or `{ swap = [\"l\", \"r\"] }` (continuous with the two name segments exchanged), found `\"continuous\"`",
+        ),
+        (
+            "swap of one segment",
+            with("[[phase]]\nname = \"b\"\nduration = 0.2\nlink = { swap = [\"l\"] }\n"),
+            "error: bad.toml:17:17: `phase[1].link.swap`: expected `swap = [\"<a>\", \"<b>\"]`: two different name segments without `_` (e.g. `[\"l\", \"r\"]` swaps `hip_flexion_l` and `hip_flexion_r`)",
+        ),
+        (
+            "swap to a missing state",
+            with("[[phase]]\nname = \"b\"\nduration = 0.2\nlink = { swap = [\"q\", \"x\"] }\n"),
+            "error: bad.toml:17:17: `phase[1].link.swap`: state `q` maps to `x`, which is not a state (states: q, q_dot, muscle1_a, muscle2_a, muscle1_l, muscle2_l)",
+        ),
+        // ---- conflicting units and non-positive model values (issue 13, finding 7)
+        (
+            "degrees conflict with the storage header",
+            with("[[goal]]\ntype = \"track_states\"\nfile = \"degrees.sto\"\ndegrees = false\n"),
+            "error: bad.toml:17:11: `goal[1].degrees`: `degrees = false` conflicts with `inDegrees=yes` in the header of data file `degrees.sto`; expected them to agree (leave out `degrees` to use the header)",
+        ),
+        (
+            "negative mass in the model file",
+            BASE.replace("models/pendulum.toml", "models/negative_mass.toml"),
+            "error: models/negative_mass.toml:13:8: `body[0].mass`: body `segment`: mass [kg]: found -1, expected >= 0",
+        ),
+        (
+            "zero optimal fiber length in the model file",
+            BASE.replace("models/pendulum.toml", "models/no_fiber.toml"),
+            "error: models/no_fiber.toml:33:9: `muscle[0].l_opt`: muscle `muscle1`: l_opt [m]: found 0, expected > 0",
+        ),
+        (
+            "zero activation time constant in the model file",
+            BASE.replace("models/pendulum.toml", "models/no_tau.toml"),
+            "error: models/no_tau.toml:38:11: `muscle[0].tau_act`: muscle `muscle1`: tau_act [s]: found 0, expected > 0",
         ),
         (
             "no model",

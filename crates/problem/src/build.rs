@@ -27,6 +27,7 @@ pub fn build_ocp(p: &Problem) -> Ocp {
         phase.final_bounds = ph.final_bounds.clone();
         phase.equilibrium = ph.equilibrium.clone();
         phase.periodicity = ph.periodicity.clone();
+        phase.link = ph.link.clone().unwrap_or_default();
         let fixed = matches!(ph.duration, Duration::Fixed(_));
         for g in p.goals.iter().filter(|g| g.phases.contains(&pi)) {
             let name = g.name.clone();

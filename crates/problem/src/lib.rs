@@ -88,6 +88,24 @@ pub struct Problem {
     pub guess: GuessSpec,
     /// Continuation stages (at least one).
     pub stages: Vec<Stage>,
+    /// Every `*` pattern (and `kind:` name) of the file with what it matched, in file order
+    /// of resolution (`hilltop check` prints them).
+    pub patterns: Vec<PatternUse>,
+}
+
+/// One pattern of the problem file and the names it matched.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PatternUse {
+    /// `file:line:column` of the pattern.
+    pub at: String,
+    /// Key path of the table or list holding it (`phase[0].bounds`).
+    pub field: String,
+    /// The pattern as written (`"fiber:*_l"`).
+    pub pattern: String,
+    /// Matched names, in model order.
+    pub matched: Vec<String>,
+    /// The matches grouped by kind (`fiber lengths m1_l, m2_l`).
+    pub summary: String,
 }
 
 impl Problem {
@@ -116,6 +134,9 @@ pub struct PhaseSpec {
     pub equilibrium: Vec<usize>,
     /// Periodicity / symmetry rows.
     pub periodicity: Vec<Periodic>,
+    /// Link rows to the previous phase (`None`: unlinked, the first phase or `link = "none"`;
+    /// a linked phase's time also starts where the previous phase ends).
+    pub link: Option<Vec<hilltop_collocation::Link>>,
 }
 
 /// One goal, resolved.

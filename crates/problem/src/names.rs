@@ -4,6 +4,11 @@
 //! speed `q_dot`; a muscle `m`'s activation `m_a`, normalized fiber length `m_l` (= L_CC / L_o)
 //! and excitation `m_e`; an actuator's control by the actuator's name. Where a list of names is
 //! accepted, `*` matches any (possibly empty) text: `"*_a"` is every activation.
+//!
+//! A name or pattern may carry a kind, `kind:pattern` (`"fiber:*_l"`: fiber lengths only). A
+//! pattern without a kind must match variables of one kind only: `"*_l"` on a model with a
+//! coordinate `knee_angle_l` is an error listing the matches by kind, not a silent change of
+//! the coordinate. `any:` matches across kinds on purpose.
 
 /// Whether `pattern` (with `*` wildcards) matches `name`; returns the text the first `*`
 /// matched (empty if the pattern has none).
@@ -33,6 +38,128 @@ pub fn matches<'a>(pattern: &str, name: &'a str) -> Option<&'a str> {
         None => inner,
     };
     Some(cap)
+}
+
+/// What a variable is; the `kind:` prefix of a scoped name or pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[non_exhaustive]
+pub enum Kind {
+    /// Generalized coordinate `q` [rad or m].
+    Coordinate,
+    /// Coordinate speed `q_dot` [rad/s or m/s].
+    Speed,
+    /// Muscle activation `m_a`.
+    Activation,
+    /// Normalized fiber length `m_l` (`L_CC / L_o`).
+    Fiber,
+    /// Muscle excitation `m_e` (control).
+    Excitation,
+    /// Actuator control.
+    Actuator,
+    /// Static parameter (none in problem files yet; fit files' fitted fields).
+    Parameter,
+}
+
+impl Kind {
+    /// Every kind, in the order messages list them.
+    pub const ALL: [Kind; 7] = [
+        Kind::Coordinate,
+        Kind::Speed,
+        Kind::Activation,
+        Kind::Fiber,
+        Kind::Excitation,
+        Kind::Actuator,
+        Kind::Parameter,
+    ];
+
+    /// The prefix written in problem files (`fiber` in `"fiber:*_l"`).
+    pub fn prefix(self) -> &'static str {
+        match self {
+            Kind::Coordinate => "coordinate",
+            Kind::Speed => "speed",
+            Kind::Activation => "activation",
+            Kind::Fiber => "fiber",
+            Kind::Excitation => "excitation",
+            Kind::Actuator => "actuator",
+            Kind::Parameter => "parameter",
+        }
+    }
+
+    /// Plural for messages.
+    pub fn plural(self) -> &'static str {
+        match self {
+            Kind::Coordinate => "coordinates",
+            Kind::Speed => "speeds",
+            Kind::Activation => "activations",
+            Kind::Fiber => "fiber lengths",
+            Kind::Excitation => "excitations",
+            Kind::Actuator => "actuators",
+            Kind::Parameter => "parameters",
+        }
+    }
+}
+
+/// Which kinds a name or pattern may match.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scope {
+    /// No prefix: a pattern must match one kind only.
+    Unscoped,
+    /// `kind:`: that kind only.
+    Kind(Kind),
+    /// `any:`: every kind, on purpose.
+    Any,
+}
+
+/// A name or pattern split into its scope and the text matched against names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Scoped<'a> {
+    /// The prefix.
+    pub scope: Scope,
+    /// The name or pattern after the prefix.
+    pub text: &'a str,
+}
+
+/// Splits `key` into `kind:` prefix and pattern. Text before the first `:` that is not a kind
+/// or `any` is an error message (names of the model never contain `:`).
+pub fn parse_scoped(key: &str) -> Result<Scoped<'_>, String> {
+    let Some((pre, rest)) = key.split_once(':') else {
+        return Ok(Scoped {
+            scope: Scope::Unscoped,
+            text: key,
+        });
+    };
+    let scope = if pre == "any" {
+        Scope::Any
+    } else if let Some(k) = Kind::ALL.iter().find(|k| k.prefix() == pre) {
+        Scope::Kind(*k)
+    } else {
+        return Err(format!(
+            "unknown kind `{pre}` in `{key}`; expected `<kind>:<pattern>` with kind one of {}, \
+             or `any`",
+            Kind::ALL
+                .iter()
+                .map(|k| format!("`{}`", k.prefix()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    };
+    Ok(Scoped { scope, text: rest })
+}
+
+/// Matches grouped by kind for messages: `coordinates hip_l, knee_l; fiber lengths m_l_l`.
+pub fn by_kind(hits: &[(Kind, &str)]) -> String {
+    let mut parts = Vec::new();
+    for k in Kind::ALL {
+        let names: Vec<&str> = hits
+            .iter()
+            .filter(|(hk, _)| *hk == k)
+            .map(|(_, n)| *n)
+            .collect();
+        if !names.is_empty() {
+            parts.push(format!("{} {}", k.plural(), names.join(", ")));
+        }
+    }
+    parts.join("; ")
 }
 
 /// Whether `s` contains a wildcard.
@@ -82,5 +209,23 @@ mod tests {
         assert_eq!(substitute("*_l", "hip_flexion"), "hip_flexion_l");
         let names: Vec<String> = ["q", "q_dot", "m1_a", "m2_a"].map(String::from).to_vec();
         assert_eq!(expand("*_a", &names), vec![(2, "m1"), (3, "m2")]);
+    }
+
+    #[test]
+    fn scopes() {
+        let s = parse_scoped("fiber:*_l").unwrap();
+        assert_eq!((s.scope, s.text), (Scope::Kind(Kind::Fiber), "*_l"));
+        let s = parse_scoped("*_l").unwrap();
+        assert_eq!((s.scope, s.text), (Scope::Unscoped, "*_l"));
+        assert_eq!(parse_scoped("any:*").unwrap().scope, Scope::Any);
+        assert!(
+            parse_scoped("fibre:*_l")
+                .unwrap_err()
+                .starts_with("unknown kind `fibre`")
+        );
+        assert_eq!(
+            by_kind(&[(Kind::Fiber, "m_l_l"), (Kind::Coordinate, "knee_l")]),
+            "coordinates knee_l; fiber lengths m_l_l"
+        );
     }
 }

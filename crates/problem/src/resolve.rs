@@ -2,28 +2,32 @@
 //! name, file and number, reporting the first problem as a [`Diagnostic`] located at the
 //! offending key or value. Nothing here panics on user data.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use hilltop_body::ModelDescription;
-use hilltop_collocation::{Bounds, Duration, Periodic, Transcription};
+use hilltop_collocation::{Bounds, Duration, Link, Periodic, Transcription};
 use hilltop_muscle::{Muscle, MuscleError, MuscleModel, MuscleParams};
 use hilltop_sqp::{SqpError, SqpSettings};
 
 use super::diag::{Diagnostic, KeyPath, Seg, Source, improve_serde_message, key_path, suggest};
 use super::model::{
-    ResolvedModel, activation_row, base_params, build_dynamics, builtin_dynamics, contraction_row,
-    dynamics_row,
+    ResolvedModel, activation_row, activation_state, base_params, build_dynamics, builtin_dynamics,
+    contraction_row, dynamics_row, excitation_control, fiber_state, speed_state,
 };
-use super::names::{expand, is_pattern, list as name_list, matches, substitute};
+use super::names::{
+    Kind, Scope, by_kind, is_pattern, list as name_list, matches, parse_scoped, substitute,
+};
 use super::schema::{
     ConstraintKind, DurationSpec, DynamicsBackend, FiberGuess, GoalKind, GoalSection, GuessKind,
     MuscleDefaults, Normalize, ProblemFile, Range, Selection, SpeedGuess, ValueOrRange,
 };
 use super::terms::{MAX_TORQUE_COORDINATES, Reference};
 use super::{
-    ConstraintSpec, GoalDetail, GoalSpec, GuessSpec, PhaseSpec, Problem, Stage, TrackItem,
+    ConstraintSpec, GoalDetail, GoalSpec, GuessSpec, PatternUse, PhaseSpec, Problem, Stage,
+    TrackItem,
 };
 use crate::sto::{DataTable, Labels, VarRef, degree_factor, parse_table, read_trajectory};
 
@@ -52,6 +56,8 @@ struct Ctx<'a> {
     dir: &'a Path,
     phase_array: bool,
     files: Vec<(PathBuf, Vec<u8>)>,
+    /// Patterns resolved so far, with their matches (for `hilltop check`).
+    patterns: RefCell<Vec<PatternUse>>,
 }
 
 impl Ctx<'_> {
@@ -120,6 +126,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         dir,
         phase_array,
         files: Vec::new(),
+        patterns: RefCell::new(Vec::new()),
     };
 
     let problem_name = file.name.clone().unwrap_or_else(|| {
@@ -150,9 +157,25 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         .map(|c| (c.name.clone(), c.joint_name.clone(), c.rotational))
         .collect();
     let labels = Labels::new(&state_names, &control_names, &coord_info, &muscles);
+    let state_kinds: Vec<Kind> = state_names
+        .iter()
+        .map(|n| state_kind(n, &coords, &muscles))
+        .collect();
+    let control_kinds: Vec<Kind> = control_names
+        .iter()
+        .map(|n| {
+            if muscles.iter().any(|m| excitation_control(m) == *n) {
+                Kind::Excitation
+            } else {
+                Kind::Actuator
+            }
+        })
+        .collect();
     let vars = Vars {
         states: &state_names,
         controls: &control_names,
+        state_kinds: &state_kinds,
+        control_kinds: &control_kinds,
     };
 
     // ---- transcription
@@ -329,11 +352,21 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                 let sp = pp
                     .join(if per.start.is_some() { "start" } else { "end" })
                     .join(k);
-                let hits = expand(e, &state_names);
+                let hits = match_scoped(
+                    &cx,
+                    &ep,
+                    false,
+                    e,
+                    &state_names,
+                    Some(&state_kinds),
+                    "state",
+                )?;
                 if hits.is_empty() {
                     return Err(cx.err(&ep, unknown_var(e, &vars, true)));
                 }
-                if hits.len() > 1 && !is_pattern(s) && per.start.is_some() {
+                let start_scoped = parse_scoped(s).map_err(|m| cx.err(&sp, m))?;
+                let s_text = start_scoped.text;
+                if hits.len() > 1 && !is_pattern(s_text) && per.start.is_some() {
                     return Err(cx.err(
                         &sp,
                         format!(
@@ -343,11 +376,12 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                         ),
                     ));
                 }
+                let mut derived: Vec<(Kind, String)> = Vec::new();
                 for (fi, cap) in hits {
-                    let sname = if is_pattern(s) {
-                        substitute(s, cap)
+                    let sname = if is_pattern(s_text) {
+                        substitute(s_text, &cap)
                     } else {
-                        s.clone()
+                        s_text.to_string()
                     };
                     let Some(si) = state_names.iter().position(|n| *n == sname) else {
                         return Err(cx.err(
@@ -359,6 +393,19 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                             ),
                         ));
                     };
+                    if let Scope::Kind(k) = start_scoped.scope
+                        && state_kinds[si] != k
+                    {
+                        return Err(cx.err(
+                            &sp,
+                            format!(
+                                "`{s}` gives `{sname}` for `{}`, which is not one of the {}",
+                                state_names[fi],
+                                k.plural()
+                            ),
+                        ));
+                    }
+                    derived.push((state_kinds[si], sname.clone()));
                     periodicity.push(Periodic {
                         final_state: fi,
                         initial_state: si,
@@ -366,8 +413,14 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                         offset: per.offset,
                     });
                 }
+                if per.start.is_some()
+                    && (is_pattern(s_text) || start_scoped.scope != Scope::Unscoped)
+                {
+                    record(&cx, &sp, false, s, &derived);
+                }
             }
         }
+        let link = resolve_link(&cx, &p.join("link"), i, ph.link.as_ref(), &vars)?;
         phases.push(PhaseSpec {
             name: pname,
             duration,
@@ -377,6 +430,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
             final_bounds,
             equilibrium,
             periodicity,
+            link,
         });
     }
     let phase_index = |cx: &Ctx, p: &KeyPath, name: &Option<String>| -> R<Vec<usize>> {
@@ -438,6 +492,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                         &gp.join("controls"),
                         list,
                         &control_names,
+                        Some(&control_kinds),
                         "control",
                     )?,
                     None => (0..control_names.len()).collect(),
@@ -451,6 +506,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                     g.weights.as_ref(),
                     &sel,
                     &control_names,
+                    &control_kinds,
                 )?;
                 GoalDetail::Effort {
                     controls: sel.into_iter().zip(factors).collect(),
@@ -458,6 +514,24 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
             }
             GoalKind::TrackStates => {
                 let (table, fp) = read_data(&mut cx, &gp, g)?;
+                // The header's `inDegrees` and an explicit `degrees` must agree: a conflict is
+                // an error, not a silent choice of one of them.
+                let header_degrees = table.header_value("inDegrees").map(|v| {
+                    let v = v.trim();
+                    (v.eq_ignore_ascii_case("yes"), v.to_string())
+                });
+                if let (Some(d), Some((h, written))) = (g.degrees, &header_degrees)
+                    && d != *h
+                {
+                    return Err(cx.err(
+                        &gp.join("degrees"),
+                        format!(
+                            "`degrees = {d}` conflicts with `inDegrees={written}` in the header \
+                             of data file `{fp}`; expected them to agree (leave out `degrees` \
+                             to use the header)"
+                        ),
+                    ));
+                }
                 let degrees = g.degrees.unwrap_or(table.in_degrees);
                 let mut cols: Vec<Option<usize>> = vec![None; state_names.len()];
                 for (c, l) in table.labels.iter().enumerate() {
@@ -467,8 +541,14 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                 }
                 let sel: Vec<usize> = match &g.states {
                     Some(list) => {
-                        let sel =
-                            names_to_indices(&cx, &gp.join("states"), list, &state_names, "state")?;
+                        let sel = names_to_indices(
+                            &cx,
+                            &gp.join("states"),
+                            list,
+                            &state_names,
+                            Some(&state_kinds),
+                            "state",
+                        )?;
                         if let Some(&i) = sel.iter().find(|&&i| cols[i].is_none()) {
                             return Err(cx.err(
                                 &gp.join("states"),
@@ -508,6 +588,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                     g.weights.as_ref(),
                     &sel,
                     &state_names,
+                    &state_kinds,
                 )?;
                 let times: Arc<[f64]> = table.time.clone().into();
                 let items = sel
@@ -591,7 +672,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
             GoalKind::MetabolicEnergy => {
                 let sel = match &g.muscles {
                     Some(list) => {
-                        names_to_indices(&cx, &gp.join("muscles"), list, &muscles, "muscle")?
+                        names_to_indices(&cx, &gp.join("muscles"), list, &muscles, None, "muscle")?
                     }
                     None => (0..muscles.len()).collect(),
                 };
@@ -810,6 +891,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         constraints,
         guess,
         stages,
+        patterns: cx.patterns.into_inner(),
     })
 }
 
@@ -826,6 +908,7 @@ pub fn resolve_model_only(text: &str, dir: &Path) -> R<ResolvedModel> {
         dir,
         phase_array: true,
         files: Vec::new(),
+        patterns: RefCell::new(Vec::new()),
     };
     resolve_model(&mut cx, &file)
 }
@@ -876,9 +959,245 @@ fn hint(name: &str, candidates: &[String]) -> String {
     }
 }
 
+/// The `link` of phase `i` to phase `i - 1`: `None` for the first phase (without `link`) and
+/// for `link = "none"`; every state continuous for no `link` or `link = "states"`; with
+/// `link = { swap = [a, b] }` the start state whose coordinate or muscle name has the segment
+/// `a` (between `_`) takes the end state with `b` there, and the reverse.
+fn resolve_link(
+    cx: &Ctx,
+    lp: &KeyPath,
+    i: usize,
+    v: Option<&toml::Value>,
+    vars: &Vars,
+) -> R<Option<Vec<Link>>> {
+    const EXPECTED: &str = "expected `\"states\"` (every state continuous, the default), `\"none\"` \
+                            (unlinked) or `{ swap = [\"l\", \"r\"] }` (continuous with the two name \
+                            segments exchanged)";
+    let states = vars.states;
+    let swap: Option<(String, String)> = match v {
+        None if i == 0 => return Ok(None),
+        None => None,
+        Some(toml::Value::String(s)) if s == "none" => return Ok(None),
+        Some(toml::Value::String(s)) if s == "states" => None,
+        Some(toml::Value::Table(t)) => {
+            if let Some(k) = t.keys().find(|k| *k != "swap") {
+                return Err(cx.err_key(
+                    &lp.join(k.as_str()),
+                    format!("unknown key `{k}` in `link`; {EXPECTED}"),
+                ));
+            }
+            let sp = lp.join("swap");
+            let pair: Option<Vec<&str>> = t
+                .get("swap")
+                .and_then(|v| v.as_array())
+                .map(|a| a.iter().filter_map(|x| x.as_str()).collect());
+            match pair.as_deref() {
+                Some([a, b])
+                    if a != b
+                        && !a.is_empty()
+                        && !b.is_empty()
+                        && !a.contains('_')
+                        && !b.contains('_')
+                        && t.get("swap").and_then(|v| v.as_array()).map(Vec::len) == Some(2) =>
+                {
+                    Some((a.to_string(), b.to_string()))
+                }
+                _ => {
+                    return Err(cx.err(
+                        if t.contains_key("swap") { &sp } else { lp },
+                        "expected `swap = [\"<a>\", \"<b>\"]`: two different name segments \
+                         without `_` (e.g. `[\"l\", \"r\"]` swaps `hip_flexion_l` and \
+                         `hip_flexion_r`)",
+                    ));
+                }
+            }
+        }
+        Some(other) => {
+            let found = match other {
+                toml::Value::String(s) => format!("`\"{s}\"`"),
+                o => format!("a {}", o.type_str()),
+            };
+            return Err(cx.err(lp, format!("{EXPECTED}, found {found}")));
+        }
+    };
+    if i == 0 {
+        return Err(cx.err(
+            lp,
+            "the first phase has no previous phase to link to; `link` applies from the second \
+             `[[phase]]` on (the link of phase k ties its start to the end of phase k - 1)",
+        ));
+    }
+    let Some((a, b)) = swap else {
+        return Ok(Some(
+            (0..states.len())
+                .map(|s| Link {
+                    state: s,
+                    previous_state: s,
+                })
+                .collect(),
+        ));
+    };
+    let mut links = Vec::with_capacity(states.len());
+    for (s, name) in states.iter().enumerate() {
+        let suffix = match vars.state_kinds[s] {
+            Kind::Speed => "_dot",
+            Kind::Activation => "_a",
+            Kind::Fiber => "_l",
+            _ => "",
+        };
+        let base = name.strip_suffix(suffix).unwrap_or(name);
+        let swapped: Vec<&str> = base
+            .split('_')
+            .map(|seg| {
+                if seg == a {
+                    b.as_str()
+                } else if seg == b {
+                    a.as_str()
+                } else {
+                    seg
+                }
+            })
+            .collect();
+        let mapped = format!("{}{suffix}", swapped.join("_"));
+        let Some(ps) = states.iter().position(|n| *n == mapped) else {
+            return Err(cx.err(
+                &lp.join("swap"),
+                format!(
+                    "state `{name}` maps to `{mapped}`, which is not a state (states: {})",
+                    name_list(states)
+                ),
+            ));
+        };
+        links.push(Link {
+            state: s,
+            previous_state: ps,
+        });
+    }
+    Ok(Some(links))
+}
+
 struct Vars<'a> {
     states: &'a [String],
     controls: &'a [String],
+    state_kinds: &'a [Kind],
+    control_kinds: &'a [Kind],
+}
+
+/// The kind of state `name`: by the model's coordinate and muscle names, else by its suffix.
+fn state_kind(name: &str, coords: &[String], muscles: &[String]) -> Kind {
+    if coords.iter().any(|c| c == name) {
+        Kind::Coordinate
+    } else if coords.iter().any(|c| speed_state(c) == name) {
+        Kind::Speed
+    } else if muscles.iter().any(|m| activation_state(m) == name) {
+        Kind::Activation
+    } else if muscles.iter().any(|m| fiber_state(m) == name) {
+        Kind::Fiber
+    } else if name.ends_with("_dot") {
+        Kind::Speed
+    } else {
+        Kind::Coordinate
+    }
+}
+
+/// Records pattern `key` (at `kp`) and what it matched, for `hilltop check`.
+fn record(cx: &Ctx, kp: &KeyPath, at_key: bool, key: &str, matched: &[(Kind, String)]) {
+    let d = if at_key {
+        cx.err_key(kp, "")
+    } else {
+        cx.err(kp, "")
+    };
+    let refs: Vec<(Kind, &str)> = matched.iter().map(|(k, n)| (*k, n.as_str())).collect();
+    cx.patterns.borrow_mut().push(PatternUse {
+        at: format!("{}:{}:{}", d.file, d.line, d.column),
+        field: kp.to_string(),
+        pattern: key.to_string(),
+        matched: matched.iter().map(|(_, n)| n.clone()).collect(),
+        summary: by_kind(&refs),
+    });
+}
+
+/// The names of `names` that `key` (a name or pattern, with an optional `kind:` prefix when
+/// `kinds` is given) matches, with the text the `*` matched. An unscoped pattern matching
+/// names of more than one kind is an error listing the matches by kind. Patterns and scoped
+/// names are recorded for `hilltop check`. `what` names one entry in messages (`state`).
+fn match_scoped(
+    cx: &Ctx,
+    kp: &KeyPath,
+    at_key: bool,
+    key: &str,
+    names: &[String],
+    kinds: Option<&[Kind]>,
+    what: &str,
+) -> R<Vec<(usize, String)>> {
+    let err = |msg: String| {
+        if at_key {
+            cx.err_key(kp, msg)
+        } else {
+            cx.err(kp, msg)
+        }
+    };
+    let (scope, text) = match kinds {
+        Some(_) => {
+            let sc = parse_scoped(key).map_err(err)?;
+            (sc.scope, sc.text)
+        }
+        None => (Scope::Unscoped, key),
+    };
+    let kind_of = |i: usize| kinds.map_or(Kind::Coordinate, |k| k[i]);
+    let hits: Vec<(usize, String)> = names
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| match scope {
+            Scope::Kind(k) => kind_of(*i) == k,
+            _ => true,
+        })
+        .filter_map(|(i, n)| matches(text, n).map(|c| (i, c.to_string())))
+        .collect();
+    if !is_pattern(text) && scope == Scope::Unscoped {
+        return Ok(hits);
+    }
+    let matched: Vec<(Kind, String)> = hits
+        .iter()
+        .map(|(i, _)| (kind_of(*i), names[*i].clone()))
+        .collect();
+    if kinds.is_some() && scope == Scope::Unscoped {
+        let mut ks: Vec<Kind> = matched.iter().map(|m| m.0).collect();
+        ks.sort_unstable();
+        ks.dedup();
+        if ks.len() > 1 {
+            let refs: Vec<(Kind, &str)> = matched.iter().map(|(k, n)| (*k, n.as_str())).collect();
+            let scoped: Vec<String> = ks
+                .iter()
+                .map(|k| format!("`{}:{key}`", k.prefix()))
+                .collect();
+            return Err(err(format!(
+                "pattern `{key}` matches {what}s of {} kinds: {}; write {} for one kind (or \
+                 `any:{key}` for all of them)",
+                ks.len(),
+                by_kind(&refs),
+                scoped.join(" or ")
+            )));
+        }
+    }
+    if kinds.is_some() {
+        record(cx, kp, at_key, key, &matched);
+    } else {
+        let d = if at_key {
+            cx.err_key(kp, "")
+        } else {
+            cx.err(kp, "")
+        };
+        let names: Vec<String> = matched.into_iter().map(|(_, n)| n).collect();
+        cx.patterns.borrow_mut().push(PatternUse {
+            at: format!("{}:{}:{}", d.file, d.line, d.column),
+            field: kp.to_string(),
+            pattern: key.to_string(),
+            summary: format!("{what}s {}", names.join(", ")),
+            matched: names,
+        });
+    }
+    Ok(hits)
 }
 
 fn unknown_var(name: &str, vars: &Vars, states_only: bool) -> String {
@@ -886,13 +1205,49 @@ fn unknown_var(name: &str, vars: &Vars, states_only: bool) -> String {
     if !states_only {
         all.extend(vars.controls.iter().cloned());
     }
-    if is_pattern(name) {
+    let kind = if states_only { "state" } else { "variable" };
+    if let Ok(sc) = parse_scoped(name)
+        && let Scope::Kind(k) = sc.scope
+    {
+        let mut of_kind: Vec<String> = Vec::new();
+        for (n, nk) in vars.states.iter().zip(vars.state_kinds) {
+            if *nk == k {
+                of_kind.push(n.clone());
+            }
+        }
+        if !states_only {
+            for (n, nk) in vars.controls.iter().zip(vars.control_kinds) {
+                if *nk == k {
+                    of_kind.push(n.clone());
+                }
+            }
+        }
+        let what = if is_pattern(sc.text) {
+            format!(
+                "pattern `{name}` matches no {kind} of kind `{}`",
+                k.prefix()
+            )
+        } else {
+            format!(
+                "`{}` is not a {kind} of kind `{}`{}",
+                sc.text,
+                k.prefix(),
+                hint(sc.text, &of_kind)
+            )
+        };
         return format!(
-            "pattern `{name}` matches no {}",
-            if states_only { "state" } else { "variable" }
+            "{what} ({}: {})",
+            k.plural(),
+            if of_kind.is_empty() {
+                "none".to_string()
+            } else {
+                name_list(&of_kind)
+            }
         );
     }
-    let kind = if states_only { "state" } else { "variable" };
+    if is_pattern(name) {
+        return format!("pattern `{name}` matches no {kind}");
+    }
     let mut s = format!("unknown {kind} `{name}`{}", hint(name, &all));
     s.push_str(&format!(" (states: {}", name_list(vars.states)));
     if !states_only {
@@ -907,11 +1262,14 @@ fn map_key_for<V>(map: &BTreeMap<String, V>, name: &str) -> Option<String> {
     if map.contains_key(name) {
         return Some(name.to_string());
     }
-    map.keys().find(|k| matches(k, name).is_some()).cloned()
+    map.keys()
+        .find(|k| parse_scoped(k).is_ok_and(|s| matches(s.text, name).is_some()))
+        .cloned()
 }
 
-/// Resolves a map keyed by variable names or patterns: exact names override patterns; two
-/// patterns setting one variable to different values is an error.
+/// Resolves a map keyed by variable names or patterns (optionally `kind:`-scoped): exact
+/// names override patterns; two patterns setting one variable to different values is an
+/// error; an unscoped pattern matching several kinds is an error.
 fn resolve_map<V, T: PartialEq + Clone>(
     cx: &Ctx,
     p: &KeyPath,
@@ -920,36 +1278,50 @@ fn resolve_map<V, T: PartialEq + Clone>(
     controls_too: bool,
     mut check: impl FnMut(&KeyPath, &V) -> R<T>,
 ) -> R<Vec<(VarRef, T)>> {
+    let ns = vars.states.len();
+    let (names, kinds): (Vec<String>, Vec<Kind>) = if controls_too {
+        (
+            vars.states.iter().chain(vars.controls).cloned().collect(),
+            vars.state_kinds
+                .iter()
+                .chain(vars.control_kinds)
+                .copied()
+                .collect(),
+        )
+    } else {
+        (vars.states.to_vec(), vars.state_kinds.to_vec())
+    };
     let mut exact: Vec<(VarRef, T)> = Vec::new();
     let mut by_pattern: Vec<(VarRef, T, String)> = Vec::new();
     for (key, v) in map {
         let kp = p.join(key.as_str());
         let value = check(&kp, v)?;
-        let mut hits = Vec::new();
-        for (i, n) in vars.states.iter().enumerate() {
-            if matches(key, n).is_some() {
-                hits.push(VarRef::State(i));
-            }
+        let sc = parse_scoped(key).map_err(|m| cx.err_key(&kp, m))?;
+        if !controls_too && !is_pattern(sc.text) && vars.controls.iter().any(|c| c == sc.text) {
+            return Err(cx.err_key(
+                &kp,
+                format!(
+                    "`{}` is a control; start and end values are for states",
+                    sc.text
+                ),
+            ));
         }
-        for (j, n) in vars.controls.iter().enumerate() {
-            if matches(key, n).is_some() {
-                if !controls_too {
-                    if !is_pattern(key) {
-                        return Err(cx.err_key(
-                            &kp,
-                            format!("`{key}` is a control; start and end values are for states"),
-                        ));
-                    }
-                    continue;
+        let pattern = is_pattern(sc.text);
+        let hits: Vec<VarRef> = match_scoped(cx, &kp, true, key, &names, Some(&kinds), "variable")?
+            .into_iter()
+            .map(|(i, _)| {
+                if i < ns {
+                    VarRef::State(i)
+                } else {
+                    VarRef::Control(i - ns)
                 }
-                hits.push(VarRef::Control(j));
-            }
-        }
+            })
+            .collect();
         if hits.is_empty() {
             return Err(cx.err_key(&kp, unknown_var(key, vars, !controls_too)));
         }
         for h in hits {
-            if is_pattern(key) {
+            if pattern {
                 if let Some((_, other, okey)) = by_pattern.iter().find(|(r, _, _)| *r == h)
                     && *other != value
                 {
@@ -992,22 +1364,38 @@ fn select(
     match sel {
         Selection::None => Ok(Vec::new()),
         Selection::All => Ok((0..universe.len()).collect()),
-        Selection::Names(list) => names_to_indices(cx, p, list, universe, kind),
+        Selection::Names(list) => names_to_indices(cx, p, list, universe, None, kind),
     }
 }
 
+/// Indices of `universe` named by `names` (names or patterns; `kind:` prefixes when `kinds`,
+/// the kinds of `universe`, are given).
 fn names_to_indices(
     cx: &Ctx,
     p: &KeyPath,
     names: &[String],
     universe: &[String],
+    kinds: Option<&[Kind]>,
     kind: &str,
 ) -> R<Vec<usize>> {
     let mut out = Vec::new();
     for (k, n) in names.iter().enumerate() {
-        let hits = expand(n, universe);
+        let hits = match_scoped(cx, &p.join(k), false, n, universe, kinds, kind)?;
         if hits.is_empty() {
-            let msg = if is_pattern(n) {
+            let scoped = kinds.and_then(|_| match parse_scoped(n) {
+                Ok(sc) => match sc.scope {
+                    Scope::Kind(kk) => Some(kk),
+                    _ => None,
+                },
+                Err(_) => None,
+            });
+            let msg = if let Some(kk) = scoped {
+                format!(
+                    "`{n}` matches no {kind} of kind `{}` ({kind}s: {})",
+                    kk.prefix(),
+                    name_list(universe)
+                )
+            } else if is_pattern(n) {
                 format!(
                     "pattern `{n}` matches no {kind} ({kind}s: {})",
                     name_list(universe)
@@ -1030,32 +1418,34 @@ fn names_to_indices(
     Ok(out)
 }
 
+/// Weight factors of a goal's selected variables `sel` (indices into `names`, whose kinds are
+/// `kinds`) from its `weights` table (names or patterns).
 fn weight_factors(
     cx: &Ctx,
     p: &KeyPath,
     weights: Option<&BTreeMap<String, f64>>,
     sel: &[usize],
     names: &[String],
+    kinds: &[Kind],
 ) -> R<Vec<f64>> {
     let mut f = vec![1.0; sel.len()];
     let Some(w) = weights else { return Ok(f) };
+    let chosen: Vec<String> = sel.iter().map(|&i| names[i].clone()).collect();
+    let chosen_kinds: Vec<Kind> = sel.iter().map(|&i| kinds[i]).collect();
     for (key, &v) in w {
         let kp = p.join(key.as_str());
         if !(finite(v) && v >= 0.0) {
             return Err(cx.err(&kp, format!("expected a finite weight >= 0, found {v}")));
         }
-        let mut any = false;
-        for (slot, &i) in sel.iter().enumerate() {
-            if matches(key, &names[i]).is_some() {
-                // exact keys win over patterns
-                if !is_pattern(key) || !w.contains_key(&names[i]) {
-                    f[slot] = v;
-                }
-                any = true;
+        let hits = match_scoped(cx, &kp, true, key, &chosen, Some(&chosen_kinds), "variable")?;
+        let pattern = parse_scoped(key).is_ok_and(|s| is_pattern(s.text));
+        for (slot, _) in &hits {
+            // exact keys win over patterns
+            if !pattern || !w.contains_key(&chosen[*slot]) {
+                f[*slot] = v;
             }
         }
-        if !any {
-            let chosen: Vec<String> = sel.iter().map(|&i| names[i].clone()).collect();
+        if hits.is_empty() {
             return Err(cx.err_key(
                 &kp,
                 format!(
@@ -1166,6 +1556,8 @@ fn check_coverage(cx: &Ctx, p: &KeyPath, file: &str, time: &[f64], ph: &PhaseSpe
 
 fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
     let ms = &file.model;
+    // The model file's path and text, to locate its own errors at its line and field.
+    let mut model_text: Option<(String, String)> = None;
     let (desc, origin, where_) = match (&ms.file, &ms.inline) {
         (Some(_), Some(_)) => {
             return Err(cx.err(
@@ -1188,6 +1580,7 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
             };
             let desc: ModelDescription =
                 toml::from_str(&text).map_err(|e| msrc.from_toml_error(&e))?;
+            model_text = Some((name.clone(), text.clone()));
             (desc, format!("file {f}"), key_path!["model", "file"])
         }
         (None, Some(d)) => (
@@ -1201,8 +1594,26 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
     } else {
         "inline model".to_string()
     };
-    let body = hilltop_body::Model::new(desc.clone())
-        .map_err(|e| cx.err(&where_, format!("{what}: {e}")))?;
+    let body = hilltop_body::Model::new(desc.clone()).map_err(|e| {
+        // A bad value of a body, joint or muscle: at its line and field in the model file
+        // (or the inline table), not at `model.file`.
+        let at = match &e {
+            hilltop_body::ModelError::Invalid { what: w, .. } => model_field(&desc, w),
+            _ => None,
+        };
+        match (at, &model_text) {
+            (Some((kind, i, field)), Some((mname, mtext))) => Source {
+                name: mname,
+                text: mtext,
+            }
+            .at_path(&key_path![kind, i, field.as_str()], e.to_string()),
+            (Some((kind, i, field)), None) => cx.err(
+                &key_path!["model", "inline", kind, i, field.as_str()],
+                format!("{what}: {e}"),
+            ),
+            (None, _) => cx.err(&where_, format!("{what}: {e}")),
+        }
+    })?;
     let d = ms.defaults;
     check_defaults(cx, &d)?;
     let global = ms.muscle_model.unwrap_or_default();
@@ -1344,6 +1755,21 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
         muscles,
         origin,
     })
+}
+
+/// The model-file entry a `ModelError::Invalid` names (`body `thigh`: mass [kg]` ->
+/// `("body", index of thigh, "mass")`).
+fn model_field(d: &ModelDescription, what: &str) -> Option<(&'static str, usize, String)> {
+    let (kind, rest) = what.split_once(" `")?;
+    let (name, rest) = rest.split_once("`: ")?;
+    let field = rest.split_whitespace().next()?.to_string();
+    let (key, i) = match kind {
+        "body" => ("body", d.bodies.iter().position(|b| b.name == name)?),
+        "joint" => ("joint", d.joints.iter().position(|j| j.name == name)?),
+        "muscle" => ("muscle", d.muscles.iter().position(|m| m.name == name)?),
+        _ => return None,
+    };
+    Some((key, i, field))
 }
 
 /// A library entry by qualified name (`gait10dof18musc/soleus_r`) or unambiguous muscle name.

@@ -153,6 +153,12 @@ pub struct PhaseSection {
     /// Periodicity and symmetry maps `x_end[end_i] = sign * x_start[start_i] + offset`.
     #[serde(default)]
     pub periodic: Vec<PeriodicSection>,
+    /// How this phase starts from the previous one: absent or `"states"` (every state
+    /// continuous, time continuous), `"none"` (independent; its time restarts at 0), or
+    /// `{ swap = ["l", "r"] }` (continuous with the two name segments exchanged). Read by
+    /// `resolve` for its messages.
+    #[serde(default)]
+    pub link: Option<toml::Value>,
 }
 
 /// Phase duration.

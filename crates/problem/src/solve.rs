@@ -493,6 +493,21 @@ pub fn exit_code(p: &Problem, r: &RunResult) -> u8 {
     }
 }
 
+/// Start time [s] of every phase on the output clock: a linked phase (`PhaseSpec::link`)
+/// starts where the previous one ends (its solved duration), an unlinked one at 0.
+pub fn phase_start_times(p: &Problem, trajectories: &[Trajectory]) -> Vec<f64> {
+    let mut starts: Vec<f64> = Vec::with_capacity(trajectories.len());
+    for (i, _) in trajectories.iter().enumerate() {
+        let linked = p.phases.get(i).is_some_and(|ph| ph.link.is_some());
+        let t = match (linked, i.checked_sub(1)) {
+            (true, Some(j)) => starts[j] + trajectories[j].duration,
+            _ => 0.0,
+        };
+        starts.push(t);
+    }
+    starts
+}
+
 /// Writes into `dir` (atomically, file by file): `solution.sto` (and `solution_<phase>.sto` for
 /// further phases), `solution.csv` (and per phase), `summary.json`, and the SVG plots
 /// `coordinates.svg`, `activations.svg`, `muscle_forces.svg`. Returns the file names.
@@ -508,7 +523,19 @@ pub fn write_outputs(
     let marker = outcome(p, r);
     let scheme = last.transcription.scheme;
     let mut files: Vec<(String, String)> = Vec::new();
+    let starts = phase_start_times(p, &last.trajectories);
     for (i, tr) in last.trajectories.iter().enumerate() {
+        // Linked phases continue the previous phase's clock (also with free durations).
+        let shifted;
+        let tr = if starts[i] != 0.0 {
+            let mut t = tr.clone();
+            t.time.iter_mut().for_each(|x| *x += starts[i]);
+            t.point_time.iter_mut().for_each(|x| *x += starts[i]);
+            shifted = t;
+            &shifted
+        } else {
+            tr
+        };
         let suffix = if i == 0 {
             String::new()
         } else {

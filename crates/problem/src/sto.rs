@@ -465,7 +465,9 @@ pub fn read_trajectory(t: &DataTable, labels: &Labels) -> Option<Trajectory> {
     Some(Trajectory {
         phase: t.header_value("hilltop_phase").unwrap_or("").to_string(),
         duration,
-        time: t.time.clone(),
+        // A linked phase's file continues the previous phase's clock; the trajectory's time is
+        // measured from its phase start.
+        time: t.time.iter().map(|x| x - t.time[0]).collect(),
         state_names: labels.state_names.clone(),
         states,
         point_time,
