@@ -89,7 +89,7 @@ pub struct Problem {
     /// Continuation stages (at least one).
     pub stages: Vec<Stage>,
     /// Every `*` pattern (and `kind:` name) of the file with what it matched, in file order
-    /// of resolution (`hilltop check` prints them).
+    /// (`hilltop check` prints them).
     pub patterns: Vec<PatternUse>,
 }
 
@@ -98,6 +98,8 @@ pub struct Problem {
 pub struct PatternUse {
     /// `file:line:column` of the pattern.
     pub at: String,
+    /// Its 1-based line and column (the order of `Problem::patterns`).
+    pub position: (usize, usize),
     /// Key path of the table or list holding it (`phase[0].bounds`).
     pub field: String,
     /// The pattern as written (`"fiber:*_l"`).

@@ -891,7 +891,11 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         constraints,
         guess,
         stages,
-        patterns: cx.patterns.into_inner(),
+        patterns: {
+            let mut v = cx.patterns.into_inner();
+            v.sort_by_key(|u| u.position);
+            v
+        },
     })
 }
 
@@ -1110,6 +1114,7 @@ fn record(cx: &Ctx, kp: &KeyPath, at_key: bool, key: &str, matched: &[(Kind, Str
     let refs: Vec<(Kind, &str)> = matched.iter().map(|(k, n)| (*k, n.as_str())).collect();
     cx.patterns.borrow_mut().push(PatternUse {
         at: format!("{}:{}:{}", d.file, d.line, d.column),
+        position: (d.line, d.column),
         field: kp.to_string(),
         pattern: key.to_string(),
         matched: matched.iter().map(|(_, n)| n.clone()).collect(),
@@ -1191,6 +1196,7 @@ fn match_scoped(
         let names: Vec<String> = matched.into_iter().map(|(_, n)| n).collect();
         cx.patterns.borrow_mut().push(PatternUse {
             at: format!("{}:{}:{}", d.file, d.line, d.column),
+            position: (d.line, d.column),
             field: kp.to_string(),
             pattern: key.to_string(),
             summary: format!("{what}s {}", names.join(", ")),
