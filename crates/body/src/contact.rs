@@ -174,3 +174,110 @@ impl Model {
         });
     }
 }
+
+/// The contacts of one foot (or other group), whose forces are reported as one resultant
+/// ground reaction ([`Model::ground_reaction`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ContactGroup {
+    /// Group name: `r` or `l` for a foot side, else the body name (see
+    /// [`Model::contact_groups`]).
+    pub name: String,
+    /// Contact indices, in model order.
+    pub contacts: Vec<usize>,
+    /// The coordinates the group's forces read (union of the contacts' dependencies), sorted.
+    pub deps: Vec<usize>,
+}
+
+/// Resultant ground reaction of a group of contacts, in the ground frame, as OpenSim's external
+/// loads give it: a force applied at a centre of pressure on the ground plus a free moment.
+#[derive(Clone, Copy, Debug)]
+pub struct GroundReaction<T> {
+    /// Sum of the contact forces `(F_x, F_y)` on the body \[N\].
+    pub force: [T; 2],
+    /// Centre of pressure \[m\]: x the normal-force-weighted mean of the contact points' x
+    /// (`sum F_n,i x_i / sum F_n,i`; 0 when no contact carries force), y the ground height
+    /// (weighted the same way when the group's ground heights differ).
+    pub cop: [T; 2],
+    /// Free moment about z at the centre of pressure [N m]: what remains of the contact forces'
+    /// moment once the resultant acts at the centre of pressure, `sum_i (h - p_y,i) F_t,i`
+    /// (penetration times friction: small, nonzero only because the points are below ground).
+    pub torque: T,
+}
+
+impl Model {
+    /// Which group contact c belongs to: the side suffix `_r` / `_l` of its body's name, or of
+    /// the nearest ancestor body with one (so toes on `toes_r` and heels on `calcn_r` are both
+    /// `r`); a contact with no sided body up its chain forms a group named after its body.
+    pub fn contact_side(&self, c: usize) -> String {
+        let mut body = Some(self.contacts[c].body);
+        while let Some(b) = body {
+            let name = &self.bodies[b].name;
+            for side in ["r", "l"] {
+                if name.ends_with(&format!("_{side}")) {
+                    return side.to_string();
+                }
+            }
+            body = self.joints[self.bodies[b].parent_joint].parent;
+        }
+        self.bodies[self.contacts[c].body].name.clone()
+    }
+
+    /// The contact groups ([`Model::contact_side`]) in the order their first contact appears.
+    pub fn contact_groups(&self) -> Vec<ContactGroup> {
+        let mut groups: Vec<ContactGroup> = Vec::new();
+        for c in 0..self.contacts.len() {
+            let name = self.contact_side(c);
+            let k = match groups.iter().position(|g| g.name == name) {
+                Some(k) => k,
+                None => {
+                    groups.push(ContactGroup {
+                        name,
+                        contacts: Vec::new(),
+                        deps: Vec::new(),
+                    });
+                    groups.len() - 1
+                }
+            };
+            groups[k].contacts.push(c);
+            groups[k].deps.extend_from_slice(&self.contacts[c].deps);
+        }
+        for g in &mut groups {
+            g.deps.sort_unstable();
+            g.deps.dedup();
+        }
+        groups
+    }
+
+    /// Resultant ground reaction of `contacts` at (q, qd) (see [`GroundReaction`]). Generic, no
+    /// allocation; reads the q and qd of the contacts' dependencies.
+    pub fn ground_reaction<T: Scalar>(
+        &self,
+        contacts: &[usize],
+        q: &[T],
+        qd: &[T],
+    ) -> GroundReaction<T> {
+        let (mut fx, mut fy) = (T::zero(), T::zero());
+        let (mut mx, mut mh, mut tz) = (T::zero(), T::zero(), T::zero());
+        let mut h_plain = 0.0;
+        for &c in contacts {
+            let f = self.contact_force(c, q, qd);
+            let h = self.contacts[c].law.ground_height;
+            h_plain = h;
+            fx += f.friction;
+            fy += f.normal;
+            mx += f.normal * f.point[0];
+            mh += f.normal * h;
+            tz += f.friction * f.penetration;
+        }
+        let cop = if fy.re() > 0.0 {
+            [mx / fy, mh / fy]
+        } else {
+            [T::zero(), T::from(h_plain)]
+        };
+        GroundReaction {
+            force: [fx, fy],
+            cop,
+            torque: tz,
+        }
+    }
+}

@@ -54,7 +54,7 @@ pub mod spatial;
 pub mod sto;
 mod validate;
 
-pub use contact::ContactForce;
+pub use contact::{ContactForce, ContactGroup, GroundReaction};
 pub use desc::{
     ActuatorDesc, BodyDesc, ContactDesc, ContactParams, CoordinateDesc, GROUND, JointDesc,
     JointType, LimitDesc, ModelDescription, MomentArmDesc, MuscleDesc, PassiveMomentDesc, PathDesc,

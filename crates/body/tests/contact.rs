@@ -220,6 +220,21 @@ fn block_settles_at_closed_form_penetration() {
     }
     assert!(q[2].abs() < 1e-9, "level: tilt {}", q[2]);
     assert!(qd.iter().all(|v| v.abs() < 1e-8), "at rest: {qd:?}");
+
+    // Standing still, the ground carries the whole weight m g, at the centre of pressure midway
+    // between the two spheres (equal loads), on the ground line; the block has no `_r`/`_l`
+    // body, so its contacts form one group named after the body.
+    let groups = model.contact_groups();
+    assert_eq!(groups.len(), 1);
+    assert_eq!(
+        (groups[0].name.as_str(), groups[0].contacts.as_slice()),
+        ("block", &[0, 1][..])
+    );
+    let r = model.ground_reaction(&groups[0].contacts, &q, &qd);
+    assert!((r.force[1] - 10.0 * g).abs() < 1e-5, "F_y {}", r.force[1]);
+    assert!(r.force[0].abs() < 1e-6, "F_x {}", r.force[0]);
+    assert!((r.cop[0] - q[0]).abs() < 1e-8, "COP x {}", r.cop[0]);
+    assert_eq!(r.cop[1], 0.0);
 }
 
 /// Power balance: the contact's generalized force dotted with qd equals the contact force
@@ -291,4 +306,109 @@ fn derivatives_stay_finite_far_from_the_ground() {
     }
     let [f, df, d2f] = derivs(&law, -0.01, 0.0, false);
     assert!(f > 0.0 && df > 0.0 && d2f.is_finite());
+}
+
+/// The ground reaction of a foot against the contact law written out here (not the library's
+/// functions): per sphere F_n = k s^n eta ln(1 + exp((1 + d delta') / eta)) with
+/// s = eps ln(1 + exp(delta / eps)), F_t = -F_n (mu tanh(v / v_0) + mu_v v), delta and the
+/// velocities of the sphere's lowest point from the body pose and AD along qd. The resultant
+/// is their sum, the centre of pressure the normal-force-weighted mean of the two points'
+/// x (closed form for two spheres: (F_1 x_1 + F_2 x_2) / (F_1 + F_2)), the free moment
+/// sum delta_i F_t,i. Sides come from the body names: heel_r, front_r on foot_r -> `r`.
+#[test]
+fn ground_reaction_of_a_foot_is_the_sum_of_its_spheres() {
+    let model = Model::from_toml_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../problems/models/gait2d.toml"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let groups = model.contact_groups();
+    let names = |g: &hilltop_body::ContactGroup| -> Vec<String> {
+        g.contacts
+            .iter()
+            .map(|&c| model.contacts()[c].name.clone())
+            .collect()
+    };
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0].name, "r");
+    assert_eq!(names(&groups[0]), ["heel_r", "front_r"]);
+    assert_eq!(groups[1].name, "l");
+    assert_eq!(names(&groups[1]), ["heel_l", "front_l"]);
+
+    let n = model.nq();
+    let mut q = model.default_q();
+    q[model.coordinate_index("pelvis_ty").unwrap()] -= 0.01;
+    q[model.coordinate_index("ankle_angle_r").unwrap()] = 0.04;
+    q[model.coordinate_index("knee_angle_l").unwrap()] = -0.3;
+    let qd: Vec<f64> = (0..n)
+        .map(|i| 0.05 * ((i as f64) * 0.7 + 0.3).cos())
+        .collect();
+    let qdual: Vec<Dual64> = q
+        .iter()
+        .zip(&qd)
+        .map(|(x, v)| Dual64::new(*x, *v))
+        .collect();
+    for g in &groups {
+        let (mut fx, mut fy, mut mx, mut tz) = (0.0, 0.0, 0.0, 0.0);
+        let mut normals = Vec::new();
+        for &c in &g.contacts {
+            let ct = &model.contacts()[c];
+            let l = &ct.law;
+            // lowest point of the sphere, in the body frame: centre - R along ground y
+            let pose = model.body_pose(&q, ct.body);
+            let centre = model.point_position(&q, ct.body, ct.location);
+            let d = [
+                centre[0] - pose.origin[0],
+                centre[1] - ct.radius - pose.origin[1],
+            ];
+            let local = [
+                pose.cos * d[0] + pose.sin * d[1],
+                -pose.sin * d[0] + pose.cos * d[1],
+            ];
+            let p = model.point_position(&qdual, ct.body, local);
+            let delta = l.ground_height - p[1].re;
+            let rate = -p[1].eps;
+            let s = l.smoothing * (1.0 + (delta / l.smoothing).exp()).ln();
+            let fn_ = l.stiffness
+                * s.powf(l.exponent)
+                * l.rate_smoothing
+                * (1.0 + ((1.0 + l.dissipation * rate) / l.rate_smoothing).exp()).ln();
+            let v = p[0].eps;
+            let ft =
+                -fn_ * (l.friction * (v / l.transition_velocity).tanh() + l.viscous_friction * v);
+            fx += ft;
+            fy += fn_;
+            mx += fn_ * p[0].re;
+            tz += delta * ft;
+            normals.push((fn_, p[0].re));
+        }
+        let r = model.ground_reaction(&g.contacts, &q, &qd);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+        assert!(
+            close(r.force[0], fx),
+            "{}: F_x {} vs {fx}",
+            g.name,
+            r.force[0]
+        );
+        assert!(
+            close(r.force[1], fy),
+            "{}: F_y {} vs {fy}",
+            g.name,
+            r.force[1]
+        );
+        let [(f1, x1), (f2, x2)] = [normals[0], normals[1]];
+        assert!(close(r.cop[0], (f1 * x1 + f2 * x2) / (f1 + f2)));
+        assert!(close(r.cop[0], mx / fy));
+        assert_eq!(r.cop[1], 0.0);
+        assert!(close(r.torque, tz), "{}: T_z {} vs {tz}", g.name, r.torque);
+        if g.name == "r" {
+            assert!(
+                fy > 100.0 && f1 > 1.0 && f2 > 1.0,
+                "right foot loaded: {f1} {f2}"
+            );
+        }
+    }
 }
