@@ -61,6 +61,7 @@ pub fn summary(p: &Problem) -> Result<String, Failure> {
             GoalDetail::Effort { controls } => format!("{} controls", controls.len()),
             GoalDetail::TrackStates { items } => format!("{} states", items.len()),
             GoalDetail::TrackTorque { muscles, .. } => format!("{} muscles", muscles.len()),
+            GoalDetail::TrackGrf { items } => format!("{} ground-reaction forces", items.len()),
             GoalDetail::Metabolic { muscles, .. } => format!("{} muscles", muscles.len()),
             GoalDetail::FinalTime => "duration".into(),
         };

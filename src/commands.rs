@@ -150,6 +150,18 @@ fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total
             .sum();
         println!("  goal {:<24} {:>16.10e}  (weight {})", g.name, v, g.weight);
     }
+    if let Some(c) = last
+        .trajectories
+        .first()
+        .and_then(|tr| hilltop_problem::grf::problem_comparison(p, tr))
+    {
+        let parts: Vec<String> = c.rms.iter().map(|(l, v)| format!("{l} {v:.1}")).collect();
+        println!(
+            "  ground reaction RMS vs {} [N; m, N m]: {}",
+            c.file,
+            parts.join(", ")
+        );
+    }
     if r.stages.len() > 1 || p.stages.len() > 1 {
         for (k, s) in r.stages.iter().enumerate() {
             println!(

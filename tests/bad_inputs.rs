@@ -20,6 +20,42 @@ q = 0.0
 type = "effort"
 "#;
 
+const BLOCK_MODEL: &str = r#"name = "block"
+[[body]]
+name = "block"
+mass = 10.0
+com = [0.0, 0.0]
+inertia = 0.1
+[[joint]]
+name = "slide"
+type = "prismatic"
+parent = "ground"
+child = "block"
+axis = [0.0, 1.0]
+[[joint.coordinate]]
+name = "y"
+[[actuator]]
+name = "lift"
+coordinate = "y"
+optimal_force = 100.0
+[[contact]]
+name = "pad"
+body = "block"
+location = [0.0, 0.0]
+"#;
+
+/// A valid problem on the block (ground contact); GRF cases append a goal.
+const BLOCK: &str = r#"name = "b"
+[model]
+file = "models/block.toml"
+[transcription]
+intervals = 10
+[[phase]]
+duration = 0.6
+[[goal]]
+type = "effort"
+"#;
+
 fn fixture(dir: &Path) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     std::fs::create_dir_all(dir.join("models")).unwrap();
@@ -36,6 +72,13 @@ fn fixture(dir: &Path) {
     assert_ne!(massless, pendulum);
     std::fs::write(dir.join("models/massless.toml"), massless).unwrap();
     std::fs::write(dir.join("short.csv"), "time,q\n0,0\n0.3,0.5\n").unwrap();
+    // A block on one contact point (ground-reaction group `block`) and a vertical GRF record.
+    std::fs::write(dir.join("models/block.toml"), BLOCK_MODEL).unwrap();
+    std::fs::write(
+        dir.join("grf.csv"),
+        "time,ground_force_block_vy\n0,49\n0.6,49\n",
+    )
+    .unwrap();
     std::fs::write(dir.join("nan.csv"), "time,q\n0,0\n0.3,nan\n0.6,1\n").unwrap();
 }
 
@@ -121,7 +164,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown top-level key",
             with("[solverr]\ntol = 1e-6\n"),
-            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`)",
+            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`, `output`)",
         ),
         (
             "unknown phase key",
@@ -141,7 +184,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown goal type",
             BASE.replace("type = \"effort\"", "type = \"efort\""),
-            "error: bad.toml:13:8: `goal[0].type`: unknown value `efort`; did you mean `effort`? (expected one of: `effort`, `track_states`, `track_torque`, `metabolic_energy`, `final_time`)",
+            "error: bad.toml:13:8: `goal[0].type`: unknown value `efort`; did you mean `effort`? (expected one of: `effort`, `track_states`, `track_torque`, `track_grf`, `metabolic_energy`, `final_time`)",
         ),
         (
             "key not used by the goal type",
@@ -250,6 +293,63 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "no model",
             BASE.replace("[model]\nfile = \"models/pendulum.toml\"\n", ""),
             "error: bad.toml:1:1: missing required key `model`",
+        ),
+        // ---- ground reaction forces
+        (
+            "GRF tracking without contacts",
+            with("[[goal]]\ntype = \"track_grf\"\nfile = \"grf.csv\"\n"),
+            "error: bad.toml:14:1: `goal[1]`: goals of type `track_grf` need a model with contact spheres; model `pendulum` has none",
+        ),
+        (
+            "GRF tracking file missing",
+            format!("{BLOCK}[[goal]]\ntype = \"track_grf\"\nfile = \"nope.sto\"\n"),
+            "error: bad.toml:12:8: `goal[1].file`: cannot read data file `nope.sto`: no such file",
+        ),
+        (
+            "GRF tracking unknown column",
+            format!(
+                "{BLOCK}[[goal]]\ntype = \"track_grf\"\nfile = \"grf.csv\"\ncolumns = [\"ground_force_r_vy\"]\n"
+            ),
+            "error: bad.toml:13:12: `goal[1].columns[0]`: unknown ground-reaction force column `ground_force_r_vy`; did you mean `ground_force_block_vy`? (ground-reaction force columns: ground_force_block_vx, ground_force_block_vy)",
+        ),
+        (
+            "GRF tracking a centre-of-pressure column",
+            format!(
+                "{BLOCK}[[goal]]\ntype = \"track_grf\"\nfile = \"grf.csv\"\ncolumns = [\"ground_force_block_px\"]\n"
+            ),
+            "error: bad.toml:13:12: `goal[1].columns[0]`: `ground_force_block_px` is not a force column: `track_grf` tracks the forces `_vx` and `_vy` only (the centre of pressure is undefined while a foot is in the air)",
+        ),
+        (
+            "GRF tracking column not in the file",
+            format!(
+                "{BLOCK}[[goal]]\ntype = \"track_grf\"\nfile = \"grf.csv\"\ncolumns = [\"ground_force_block_vx\"]\n"
+            ),
+            "error: bad.toml:13:11: `goal[1].columns`: data file `grf.csv` has no column `ground_force_block_vx` (columns: ground_force_block_vy)",
+        ),
+        (
+            "GRF tracking file without GRF columns",
+            format!("{BLOCK}[[goal]]\ntype = \"track_grf\"\nfile = \"short.csv\"\n"),
+            "error: bad.toml:12:8: `goal[1].file`: no column of `short.csv` is a ground-reaction force of the model (columns: q; the model's: ground_force_block_vx, ground_force_block_vy)",
+        ),
+        (
+            "GRF reference without contacts",
+            with("[output]\ngrf_reference = \"grf.csv\"\n"),
+            "error: bad.toml:15:17: `output.grf_reference`: `grf_reference` needs a model with contact spheres; model `pendulum` has none",
+        ),
+        (
+            "GRF reference file missing",
+            format!("{BLOCK}[output]\ngrf_reference = \"nope.sto\"\n"),
+            "error: bad.toml:11:17: `output.grf_reference`: cannot read data file `nope.sto`: no such file",
+        ),
+        (
+            "GRF reference without GRF columns",
+            format!("{BLOCK}[output]\ngrf_reference = \"short.csv\"\n"),
+            "error: bad.toml:11:17: `output.grf_reference`: no column of `short.csv` is a ground-reaction column of the model (columns: q; the model's: ground_force_block_vx, ground_force_block_vy, ground_force_block_vz, ground_force_block_px, ground_force_block_py, ground_force_block_pz, ground_torque_block_x, ground_torque_block_y, ground_torque_block_z)",
+        ),
+        (
+            "unknown output key",
+            format!("{BLOCK}[output]\ngrf = \"grf.csv\"\n"),
+            "error: bad.toml:11:1: `output.grf`: unknown key `grf`; did you mean `grf_reference`? (expected one of: `grf_reference`)",
         ),
     ];
     assert!(cases.len() >= 20);

@@ -8,6 +8,7 @@ use super::model::{activation_state, fiber_state, speed_state};
 use super::schema::GuessKind;
 use super::terms::{AverageSpeedTerm, DurationTerm, MetabolicTerm, TorqueTrackTerm, TrackTerm};
 use super::{GoalDetail, PhaseSpec, Problem};
+use crate::grf::GrfTrackTerm;
 use crate::sto::{DataTable, VarRef, degree_factor, read_trajectory};
 
 /// Largest number of controls one effort term reads (the collocation dual size limit).
@@ -124,6 +125,46 @@ pub fn build_ocp(p: &Problem) -> Ocp {
                         weight: g.weight,
                         squared: true,
                     });
+                }
+                GoalDetail::TrackGrf { items } => {
+                    let body = &p.model.body;
+                    let groups = body.contact_groups();
+                    let g_abs = body.gravity()[0].hypot(body.gravity()[1]);
+                    let weight_n = body.total_mass() * g_abs;
+                    let coord = |k: usize| body.coordinates()[k].name.clone();
+                    let st = |n: &str| p.dynamics.state(n).unwrap_or(usize::MAX);
+                    for it in items {
+                        let group = groups[it.group].clone();
+                        let mut inputs: Vec<Var> = group
+                            .deps
+                            .iter()
+                            .map(|&k| Var::State(st(&coord(k))))
+                            .collect();
+                        inputs.extend(
+                            group
+                                .deps
+                                .iter()
+                                .map(|&k| Var::State(st(&speed_state(&coord(k))))),
+                        );
+                        inputs.push(Var::Time);
+                        let spec = TermSpec::new(
+                            name.clone(),
+                            Vec::new(),
+                            inputs,
+                            GrfTrackTerm {
+                                body: body.clone(),
+                                group,
+                                component: it.component,
+                                reference: it.reference.clone(),
+                                scale: it.factor.sqrt() / weight_n,
+                            },
+                        );
+                        phase.goals.push(Goal::Integrand {
+                            spec,
+                            weight: g.weight,
+                            squared: true,
+                        });
+                    }
                 }
                 GoalDetail::Metabolic { muscles, scale } => {
                     let mnames = p.model.muscle_names();

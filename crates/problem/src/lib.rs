@@ -28,6 +28,7 @@ pub mod curves;
 pub mod diag;
 pub mod error;
 pub mod exit;
+pub mod grf;
 pub mod model;
 pub mod names;
 pub mod output;
@@ -88,6 +89,9 @@ pub struct Problem {
     pub guess: GuessSpec,
     /// Continuation stages (at least one).
     pub stages: Vec<Stage>,
+    /// The ground reactions the solution is compared with (`[output] grf_reference`, else the
+    /// first `track_grf` goal's file).
+    pub grf_reference: Option<grf::GrfReference>,
 }
 
 impl Problem {
@@ -144,6 +148,21 @@ pub struct TrackItem {
     pub reference: Reference,
 }
 
+/// One tracked ground-reaction force component.
+#[derive(Clone, Debug)]
+pub struct GrfTrackItem {
+    /// The column label (e.g. `ground_force_r_vy`).
+    pub label: String,
+    /// Contact group index ([`hilltop_body::Model::contact_groups`]).
+    pub group: usize,
+    /// `Vx` or `Vy`.
+    pub component: grf::Component,
+    /// Weight factor.
+    pub factor: f64,
+    /// Measured force \[N\].
+    pub reference: Reference,
+}
+
 /// Type-specific goal data.
 #[derive(Clone, Debug)]
 pub enum GoalDetail {
@@ -165,6 +184,11 @@ pub enum GoalDetail {
         muscles: Vec<usize>,
         /// Measured torque.
         reference: Reference,
+    },
+    /// Ground-reaction force tracking.
+    TrackGrf {
+        /// Tracked components.
+        items: Vec<GrfTrackItem>,
     },
     /// Metabolic energy.
     Metabolic {

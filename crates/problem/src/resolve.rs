@@ -23,8 +23,10 @@ use super::schema::{
 };
 use super::terms::{MAX_TORQUE_COORDINATES, Reference};
 use super::{
-    ConstraintSpec, GoalDetail, GoalSpec, GuessSpec, PhaseSpec, Problem, Stage, TrackItem,
+    ConstraintSpec, GoalDetail, GoalSpec, GrfTrackItem, GuessSpec, PhaseSpec, Problem, Stage,
+    TrackItem,
 };
+use crate::grf::GrfReference;
 use crate::sto::{DataTable, Labels, VarRef, degree_factor, parse_table, read_trajectory};
 
 /// Largest mesh accepted (a guard against absurd allocations).
@@ -401,6 +403,40 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
 
     // ---- goals
     let mut goals: Vec<GoalSpec> = Vec::new();
+    let mut grf_reference: Option<GrfReference> = None;
+    if let Some(f) = &file.output.grf_reference {
+        let op = key_path!["output", "grf_reference"];
+        let (full, text) = cx.read(&op, f, "data file")?;
+        let table = parse_data(&cx, &op, &full, &text)?;
+        if model.body.contacts().is_empty() {
+            return Err(cx.err(
+                &op,
+                format!(
+                    "`grf_reference` needs a model with contact spheres; model `{}` has none",
+                    model.body.name()
+                ),
+            ));
+        }
+        let labels: Vec<String> = crate::grf::columns(&model.body)
+            .into_iter()
+            .map(|c| c.label)
+            .collect();
+        if !table.labels.iter().any(|l| labels.contains(l)) {
+            return Err(cx.err(
+                &op,
+                format!(
+                    "no column of `{f}` is a ground-reaction column of the model (columns: {}; \
+                     the model's: {})",
+                    name_list(&table.labels),
+                    name_list(&labels)
+                ),
+            ));
+        }
+        grf_reference = Some(GrfReference {
+            file: f.clone(),
+            table,
+        });
+    }
     for (j, g) in file.goal.iter().enumerate() {
         let gp = key_path!["goal", j];
         check_goal_keys(&cx, &gp, g)?;
@@ -587,6 +623,126 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                         values: values.to_vec().into(),
                     },
                 }
+            }
+            GoalKind::TrackGrf => {
+                let grf_cols: Vec<crate::grf::GrfColumn> = crate::grf::columns(&model.body)
+                    .into_iter()
+                    .filter(|c| c.component.is_force())
+                    .collect();
+                if grf_cols.is_empty() {
+                    return Err(cx.err(
+                        &gp,
+                        format!(
+                            "goals of type `track_grf` need a model with contact spheres; model \
+                             `{}` has none",
+                            model.body.name()
+                        ),
+                    ));
+                }
+                let gv = model.body.gravity();
+                if !(model.body.total_mass() * gv[0].hypot(gv[1]) > 0.0) {
+                    return Err(cx.err(
+                        &gp,
+                        "goals of type `track_grf` measure forces in body weights; the model's \
+                         mass times gravity is not > 0",
+                    ));
+                }
+                let (table, fp) = read_data(&mut cx, &gp, g)?;
+                let universe: Vec<String> = grf_cols.iter().map(|c| c.label.clone()).collect();
+                let sel: Vec<usize> = match &g.columns {
+                    Some(list) => {
+                        let all = crate::grf::columns(&model.body);
+                        for (k, n) in list.iter().enumerate() {
+                            if all.iter().any(|c| &c.label == n && !c.component.is_force()) {
+                                return Err(cx.err(
+                                    &gp.join("columns").join(k),
+                                    format!(
+                                        "`{n}` is not a force column: `track_grf` tracks the \
+                                         forces `_vx` and `_vy` only (the centre of pressure is \
+                                         undefined while a foot is in the air)"
+                                    ),
+                                ));
+                            }
+                        }
+                        let sel = names_to_indices(
+                            &cx,
+                            &gp.join("columns"),
+                            list,
+                            &universe,
+                            "ground-reaction force column",
+                        )?;
+                        if let Some(&i) =
+                            sel.iter().find(|&&i| table.column(&universe[i]).is_none())
+                        {
+                            return Err(cx.err(
+                                &gp.join("columns"),
+                                format!(
+                                    "data file `{fp}` has no column `{}` (columns: {})",
+                                    universe[i],
+                                    name_list(&table.labels)
+                                ),
+                            ));
+                        }
+                        sel
+                    }
+                    None => (0..universe.len())
+                        .filter(|&i| table.column(&universe[i]).is_some())
+                        .collect(),
+                };
+                if sel.is_empty() {
+                    return Err(cx.err(
+                        &gp.join("file"),
+                        format!(
+                            "no column of `{fp}` is a ground-reaction force of the model \
+                             (columns: {}; the model's: {})",
+                            name_list(&table.labels),
+                            name_list(&universe)
+                        ),
+                    ));
+                }
+                for &pi in &on {
+                    check_coverage(&cx, &gp.join("file"), &fp, &table.time, &phases[pi])?;
+                }
+                if model.body.nq() > crate::grf::MAX_GRF_COORDINATES {
+                    return Err(cx.err(
+                        &gp,
+                        format!(
+                            "ground-reaction tracking supports models with at most {} \
+                             coordinates; this one has {}",
+                            crate::grf::MAX_GRF_COORDINATES,
+                            model.body.nq()
+                        ),
+                    ));
+                }
+                let factors = weight_factors(
+                    &cx,
+                    &gp.join("weights"),
+                    g.weights.as_ref(),
+                    &sel,
+                    &universe,
+                )?;
+                let times: Arc<[f64]> = table.time.clone().into();
+                let items = sel
+                    .iter()
+                    .zip(factors)
+                    .map(|(&i, w)| GrfTrackItem {
+                        label: universe[i].clone(),
+                        group: grf_cols[i].group,
+                        component: grf_cols[i].component,
+                        factor: w,
+                        reference: Reference {
+                            times: times.clone(),
+                            values: table.column(&universe[i]).expect("checked").to_vec().into(),
+                        },
+                    })
+                    .collect();
+                if grf_reference.is_none() {
+                    grf_reference = Some(GrfReference {
+                        file: fp.clone(),
+                        table: table.clone(),
+                    });
+                }
+                GoalDetail::TrackGrf { items }
             }
             GoalKind::MetabolicEnergy => {
                 let sel = match &g.muscles {
@@ -810,6 +966,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         constraints,
         guess,
         stages,
+        grf_reference,
     })
 }
 
@@ -1070,7 +1227,7 @@ fn weight_factors(
 }
 
 fn check_goal_keys(cx: &Ctx, p: &KeyPath, g: &GoalSection) -> R<()> {
-    let given: [(&str, bool); 10] = [
+    let given: [(&str, bool); 11] = [
         ("controls", g.controls.is_some()),
         ("weights", g.weights.is_some()),
         ("file", g.file.is_some()),
@@ -1080,12 +1237,14 @@ fn check_goal_keys(cx: &Ctx, p: &KeyPath, g: &GoalSection) -> R<()> {
         ("column", g.column.is_some()),
         ("muscles", g.muscles.is_some()),
         ("normalize", g.normalize.is_some()),
+        ("columns", g.columns.is_some()),
         ("phase", false),
     ];
     let allowed: &[&str] = match g.kind {
         GoalKind::Effort => &["controls", "weights"],
         GoalKind::TrackStates => &["file", "states", "weights", "degrees"],
         GoalKind::TrackTorque => &["file", "coordinate", "column"],
+        GoalKind::TrackGrf => &["file", "columns", "weights"],
         GoalKind::MetabolicEnergy => &["muscles", "normalize"],
         GoalKind::FinalTime => &[],
     };

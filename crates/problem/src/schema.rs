@@ -48,6 +48,19 @@ pub struct ProblemFile {
     /// Continuation: solve these stages in order, each from the previous stage's solution.
     #[serde(default)]
     pub stage: Vec<StageSection>,
+    /// What `solve` writes besides the solution.
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSection {
+    /// Ground reaction forces (.sto/.mot or .csv with OpenSim external-loads columns such as
+    /// `ground_force_r_vy`) to compare the solution's with (RMS per component in summary.json);
+    /// relative to the problem file. Default: the file of the first `track_grf` goal.
+    pub grf_reference: Option<String>,
 }
 
 /// `[model]`: a model file or an inline model, muscle formalism and per-muscle parameters.
@@ -380,6 +393,9 @@ pub enum GoalKind {
     /// `weight * integral (tau_k(x) - tau_ref(t))^2 dt`: muscle-generated generalized force at a
     /// coordinate against a measured torque.
     TrackTorque,
+    /// `weight * integral sum_c w_c ((F_c(x) - F_ref,c(t)) / (m g))^2 dt`: ground-reaction force
+    /// components (OpenSim external-loads columns) against a .sto or CSV file, in body weights.
+    TrackGrf,
     /// `weight * integral sum_m E_dot_m dt` (Minetti-Alexander, Eqs. 33-34) [J], optionally per
     /// body mass [J/kg].
     MetabolicEnergy,
@@ -394,6 +410,7 @@ impl GoalKind {
             GoalKind::Effort => "effort",
             GoalKind::TrackStates => "track_states",
             GoalKind::TrackTorque => "track_torque",
+            GoalKind::TrackGrf => "track_grf",
             GoalKind::MetabolicEnergy => "metabolic_energy",
             GoalKind::FinalTime => "final_time",
         }
@@ -430,10 +447,14 @@ pub struct GoalSection {
     /// effort: controls (names or patterns; default all).
     #[serde(default)]
     pub controls: Option<Vec<String>>,
-    /// effort, track_states: per-variable weight factors (names or patterns; default 1).
+    /// effort, track_states, track_grf: per-variable weight factors (names or patterns; default 1).
     #[serde(default)]
     pub weights: Option<BTreeMap<String, f64>>,
-    /// track_states, track_torque: the data file (.sto/.mot or .csv), relative to the problem.
+    /// track_grf: the ground-reaction columns to track (`ground_force_<side>_vx` / `_vy`; names
+    /// or patterns; default: every such column of the model the file has).
+    #[serde(default)]
+    pub columns: Option<Vec<String>>,
+    /// track_states, track_torque, track_grf: the data file (.sto/.mot or .csv), relative to the problem.
     #[serde(default)]
     pub file: Option<String>,
     /// track_states: states to track (names or patterns; default: every state the file has).

@@ -20,7 +20,7 @@ use crate::exit::Failure;
 use crate::model::{activation_state, excitation_control, fiber_state, speed_state};
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::sto::{DataTable, write_trajectory};
+use crate::sto::{DataTable, write_trajectory_with};
 use crate::{Diagnostic, Problem, build_guess, build_ocp};
 
 /// Options of a run.
@@ -300,7 +300,68 @@ pub fn solution_table(p: &Problem, tr: &Trajectory, scheme: Scheme) -> Table {
     for (name, f) in p.model.muscle_names().iter().zip(muscle_forces(p, tr)) {
         let _ = t.push(format!("{name}_force"), f);
     }
+    for (label, v) in crate::grf::table(&p.model.body, tr) {
+        let _ = t.push(label, v);
+    }
     t
+}
+
+/// `grf.svg`: per contact group one panel of the ground-reaction force components `F_x`,
+/// `F_y` \[N\] at the nodes, with the reference's (dashed) when the problem has one; `None`
+/// for a model without contacts.
+pub fn grf_plot(p: &Problem, tr: &Trajectory) -> Option<String> {
+    let body = &p.model.body;
+    let groups = body.contact_groups();
+    if groups.is_empty() {
+        return None;
+    }
+    let table = crate::grf::table(body, tr);
+    let t_end = tr.time.last().copied().unwrap_or(1.0);
+    let mut panels = Vec::new();
+    for g in &groups {
+        let mut panel = Panel::new(
+            format!("ground reaction, {}", g.name),
+            "time [s]",
+            "force [N]",
+        )
+        .x_range(tr.time.first().copied().unwrap_or(0.0), t_end);
+        for (k, comp) in ["vx", "vy"].iter().enumerate() {
+            let label = format!("ground_force_{}_{comp}", g.name);
+            let color = crate::plot::PALETTE[k];
+            if let Some((_, v)) = table.iter().find(|(l, _)| *l == label) {
+                panel = panel.with(
+                    Series::new(format!("{comp} (solution)"), tr.time.clone(), v.clone())
+                        .color(color),
+                );
+            }
+            if let Some(r) = &p.grf_reference
+                && let Some(v) = r.table.column(&label)
+            {
+                panel = panel.with(
+                    Series::new(
+                        format!("{comp} (reference {})", short_name(&r.file)),
+                        r.table.time.clone(),
+                        v.to_vec(),
+                    )
+                    .color(color)
+                    .dash(Dash::Dashed),
+                );
+            }
+        }
+        panels.push(panel);
+    }
+    let cols = panels.len().min(2);
+    Some(
+        Figure::new(panels)
+            .columns(cols)
+            .title(format!("{}: ground reaction forces", p.name))
+            .to_svg(),
+    )
+}
+
+/// The file name of a path as written in a problem file.
+fn short_name(f: &str) -> &str {
+    f.rsplit(['/', '\\']).next().unwrap_or(f)
 }
 
 /// The SVG plots of one phase: `(file name, svg)`.
@@ -446,7 +507,30 @@ struct Summary<'a> {
     most_violated: Vec<ViolOut>,
     /// Re-simulation check of the optimal controls (`crate::simulate`).
     resimulation: crate::simulate::ResimulationReport,
+    /// The ground-reaction reference file (models with contact and a reference only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    grf_reference: Option<String>,
+    /// RMS [N, m or N m] of the first phase's ground reactions against the reference, per column.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    grf_rms: Option<Ordered>,
+    /// Shared columns the reference has no data for (0 throughout).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    grf_not_compared: Option<Vec<String>>,
     outputs: Vec<String>,
+}
+
+/// `(key, value)` pairs serialized as a JSON object in their order.
+struct Ordered(Vec<(String, f64)>);
+
+impl Serialize for Ordered {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
 }
 
 #[derive(Serialize)]
@@ -516,14 +600,28 @@ pub fn write_outputs(
         };
         files.push((
             format!("solution{suffix}.sto"),
-            write_trajectory(&p.name, tr, &p.labels, scheme, marker),
+            write_trajectory_with(
+                &p.name,
+                tr,
+                &p.labels,
+                scheme,
+                marker,
+                &crate::grf::table(&p.model.body, tr),
+            ),
         ));
         files.push((
             format!("solution{suffix}.csv"),
             solution_table(p, tr, scheme).to_csv(),
         ));
         files.extend(plots(p, tr, &suffix));
+        if let Some(svg) = grf_plot(p, tr) {
+            files.push((format!("grf{suffix}.svg"), svg));
+        }
     }
+    let grf = last
+        .trajectories
+        .first()
+        .and_then(|tr| crate::grf::problem_comparison(p, tr));
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("summary.json".into());
     let stages: Vec<StageOut> = r
@@ -625,6 +723,9 @@ pub fn write_outputs(
             })
             .collect(),
         resimulation: resimulation_summary(p, r),
+        grf_reference: grf.as_ref().map(|c| c.file.clone()),
+        grf_rms: grf.as_ref().map(|c| Ordered(c.rms.clone())),
+        grf_not_compared: grf.as_ref().map(|c| c.skipped.clone()),
         outputs: names.clone(),
     };
     write_files_and_summary(dir, &files, &summary)?;

@@ -182,6 +182,19 @@ pub fn write_trajectory(
     scheme: Scheme,
     status: &str,
 ) -> String {
+    write_trajectory_with(name, tr, labels, scheme, status, &[])
+}
+
+/// [`write_trajectory`] with further node-aligned columns `(label, value per node)` after the
+/// derivatives (e.g. the ground reactions of [`crate::grf::table`]); readers ignore them.
+pub fn write_trajectory_with(
+    name: &str,
+    tr: &Trajectory,
+    labels: &Labels,
+    scheme: Scheme,
+    status: &str,
+    extra: &[(String, Vec<f64>)],
+) -> String {
     let n = tr.time.len().saturating_sub(1);
     let ns = tr.state_names.len();
     let nc = tr.control_names.len();
@@ -212,6 +225,7 @@ pub fn write_trajectory(
     if has_deriv {
         cols.extend((0..ns).map(|i| format!("{}/derivative", label_state(i))));
     }
+    cols.extend(extra.iter().map(|(l, _)| l.clone()));
     let mut s = String::new();
     let _ = writeln!(s, "{}", if name.is_empty() { "solution" } else { name });
     let _ = writeln!(s, "version=1");
@@ -238,6 +252,7 @@ pub fn write_trajectory(
         if has_deriv {
             row.extend(tr.state_derivatives[c].iter().map(|&v| num(v)));
         }
+        row.extend(extra.iter().map(|(_, v)| num(v[k])));
         let _ = writeln!(s, "{}", row.join("\t"));
     }
     s
