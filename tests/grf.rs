@@ -210,9 +210,10 @@ fn track_grf_reaches_the_closed_form_and_reduces_the_rms() {
             assert!((v - rms_with).abs() < 1e-3, "summary {v} vs {rms_with}");
             assert_eq!(summary["grf_reference"], "grf.csv");
             let svg = std::fs::read_to_string(out.join("grf.svg")).unwrap();
+            assert!(svg.contains(">F_y reference<"), "reference in the legend");
             assert!(
-                svg.contains("vy (reference grf.csv)"),
-                "reference in the legend"
+                svg.contains("(dashed: grf.csv)"),
+                "reference file in the title"
             );
         }
     }

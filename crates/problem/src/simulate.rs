@@ -925,9 +925,12 @@ fn sim_plots(p: &Problem, run: &SimulateRun) -> Vec<(String, String)> {
             let f = r.muscles.iter().map(|o| o[j].muscle_force).collect();
             panel = panel.with(Series::new(m.muscle_name(j).to_string(), t.clone(), f));
         }
+        let panels = crate::plot::split_panel(panel, crate::plot::MAX_CURVES);
+        let cols = panels.len().min(2);
         out.push((
             "muscle_forces.svg".to_string(),
-            Figure::new(vec![panel])
+            Figure::new(panels)
+                .columns(cols)
                 .title(format!("{}: simulated muscle forces", p.name))
                 .to_svg(),
         ));

@@ -306,6 +306,17 @@ pub fn solution_table(p: &Problem, tr: &Trajectory, scheme: Scheme) -> Table {
     t
 }
 
+/// The reference of the first `track_states` goal that tracks state `state`.
+fn tracked_reference(p: &Problem, state: usize) -> Option<&crate::terms::Reference> {
+    p.goals.iter().find_map(|g| match &g.detail {
+        crate::GoalDetail::TrackStates { items } => items
+            .iter()
+            .find(|it| it.state == state)
+            .map(|it| &it.reference),
+        _ => None,
+    })
+}
+
 /// `grf.svg`: per contact group one panel of the ground-reaction force components `F_x`,
 /// `F_y` \[N\] at the nodes, with the reference's (dashed) when the problem has one; `None`
 /// for a model without contacts.
@@ -320,7 +331,14 @@ pub fn grf_plot(p: &Problem, tr: &Trajectory) -> Option<String> {
     let mut panels = Vec::new();
     for g in &groups {
         let mut panel = Panel::new(
-            format!("ground reaction, {}", g.name),
+            match &p.grf_reference {
+                Some(r) => format!(
+                    "ground reaction {} (dashed: {})",
+                    g.name,
+                    short_name(&r.file)
+                ),
+                None => format!("ground reaction {}", g.name),
+            },
             "time [s]",
             "force [N]",
         )
@@ -330,7 +348,7 @@ pub fn grf_plot(p: &Problem, tr: &Trajectory) -> Option<String> {
             let color = crate::plot::PALETTE[k];
             if let Some((_, v)) = table.iter().find(|(l, _)| *l == label) {
                 panel = panel.with(
-                    Series::new(format!("{comp} (solution)"), tr.time.clone(), v.clone())
+                    Series::new(format!("F_{}", &comp[1..]), tr.time.clone(), v.clone())
                         .color(color),
                 );
             }
@@ -339,7 +357,7 @@ pub fn grf_plot(p: &Problem, tr: &Trajectory) -> Option<String> {
             {
                 panel = panel.with(
                     Series::new(
-                        format!("{comp} (reference {})", short_name(&r.file)),
+                        format!("F_{} reference", &comp[1..]),
                         r.table.time.clone(),
                         v.to_vec(),
                     )
@@ -377,11 +395,28 @@ pub fn plots(p: &Problem, tr: &Trajectory, suffix: &str) -> Vec<(String, String)
         } else {
             "m"
         };
-        panels.push(
-            Panel::new(c.clone(), "time [s]", format!("{c} [{unit}]"))
-                .with(Series::new(c.clone(), tr.time.clone(), v))
-                .legend(Legend::None),
-        );
+        let reference = p
+            .dynamics
+            .state(c)
+            .ok()
+            .and_then(|i| tracked_reference(p, i));
+        let mut panel = Panel::new(c.clone(), "time [s]", format!("{c} [{unit}]"))
+            .with(Series::new("solution", tr.time.clone(), v).color(crate::plot::PALETTE[0]));
+        match reference {
+            Some(r) => {
+                let t0 = tr.time.first().copied().unwrap_or(0.0);
+                let t1 = tr.time.last().copied().unwrap_or(1.0);
+                panel = panel
+                    .with(
+                        Series::new("reference", r.times.to_vec(), r.values.to_vec())
+                            .color(crate::plot::PALETTE[0])
+                            .dash(Dash::Dashed),
+                    )
+                    .x_range(t0, t1);
+            }
+            None => panel = panel.legend(Legend::None),
+        }
+        panels.push(panel);
     }
     if !panels.is_empty() {
         let cols = panels.len().clamp(1, 3);
@@ -421,9 +456,12 @@ pub fn plots(p: &Problem, tr: &Trajectory, suffix: &str) -> Vec<(String, String)
         for (m, f) in muscles.iter().zip(muscle_forces(p, tr)) {
             panel = panel.with(Series::new(m.clone(), tr.time.clone(), f));
         }
+        let panels = crate::plot::split_panel(panel, crate::plot::MAX_CURVES);
+        let cols = panels.len().min(2);
         out.push((
             format!("muscle_forces{suffix}.svg"),
-            Figure::new(vec![panel])
+            Figure::new(panels)
+                .columns(cols)
                 .title(format!("{}: muscle forces", p.name))
                 .to_svg(),
         ));
