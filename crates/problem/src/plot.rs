@@ -223,20 +223,22 @@ impl Figure {
     /// Render as an SVG document.
     pub fn to_svg(&self) -> String {
         let (pw0, ph) = self.panel_size;
-        // every panel gets room for the widest legend that has to go outside
-        let legend_w = self
-            .panels
-            .iter()
-            .map(|p| match placement(p, pw0, ph) {
-                Placement::Outside(w) => w + LEGEND_GAP,
-                _ => 0.0,
-            })
-            .fold(0.0, f64::max);
-        let pw = pw0 + legend_w;
         let rows = self.panels.len().div_ceil(self.columns).max(1);
         let cols = self.columns.min(self.panels.len()).max(1);
+        // every grid column gets room for its widest legend that has to go outside
+        let mut legend_w = vec![0.0f64; cols];
+        for (k, p) in self.panels.iter().enumerate() {
+            if let Placement::Outside(w) = placement(p, pw0, ph) {
+                let c = k % self.columns;
+                legend_w[c] = legend_w[c].max(w + LEGEND_GAP);
+            }
+        }
+        let mut col_x = vec![0.0f64; cols + 1];
+        for c in 0..cols {
+            col_x[c + 1] = col_x[c] + pw0 + legend_w[c];
+        }
         let top = if self.title.is_some() { 30.0 } else { 0.0 };
-        let (w, h) = (pw * cols as f64, ph * rows as f64 + top);
+        let (w, h) = (col_x[cols], ph * rows as f64 + top);
         let mut s = String::new();
         let _ = writeln!(
             s,
@@ -253,7 +255,7 @@ impl Figure {
         }
         for (k, p) in self.panels.iter().enumerate() {
             let (r, c) = (k / self.columns, k % self.columns);
-            render_panel(&mut s, p, c as f64 * pw, top + r as f64 * ph, pw0, ph);
+            render_panel(&mut s, p, col_x[c], top + r as f64 * ph, pw0, ph);
         }
         s.push_str("</svg>\n");
         s

@@ -640,7 +640,8 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                     ));
                 }
                 let gv = model.body.gravity();
-                if !(model.body.total_mass() * gv[0].hypot(gv[1]) > 0.0) {
+                let body_weight = model.body.total_mass() * gv[0].hypot(gv[1]);
+                if body_weight.is_nan() || body_weight <= 0.0 {
                     return Err(cx.err(
                         &gp,
                         "goals of type `track_grf` measure forces in body weights; the model's \
