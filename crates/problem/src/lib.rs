@@ -31,6 +31,7 @@ pub mod curves;
 pub mod diag;
 pub mod error;
 pub mod exit;
+pub mod grf;
 pub mod model;
 pub mod names;
 pub mod output;
@@ -94,6 +95,9 @@ pub struct Problem {
     /// Every `*` pattern (and `kind:` name) of the file with what it matched, in file order
     /// (`hilltop check` prints them).
     pub patterns: Vec<PatternUse>,
+    /// The ground reactions the solution is compared with (`[output] grf_reference`, else the
+    /// first `track_grf` goal's file).
+    pub grf_reference: Option<grf::GrfReference>,
 }
 
 /// One pattern of the problem file and the names it matched.
@@ -170,6 +174,21 @@ pub struct TrackItem {
     pub reference: Reference,
 }
 
+/// One tracked ground-reaction force component.
+#[derive(Clone, Debug)]
+pub struct GrfTrackItem {
+    /// The column label (e.g. `ground_force_r_vy`).
+    pub label: String,
+    /// Contact group index ([`hilltop_body::Model::contact_groups`]).
+    pub group: usize,
+    /// `Vx` or `Vy`.
+    pub component: grf::Component,
+    /// Weight factor.
+    pub factor: f64,
+    /// Measured force \[N\].
+    pub reference: Reference,
+}
+
 /// Type-specific goal data.
 #[derive(Clone, Debug)]
 pub enum GoalDetail {
@@ -191,6 +210,11 @@ pub enum GoalDetail {
         muscles: Vec<usize>,
         /// Measured torque.
         reference: Reference,
+    },
+    /// Ground-reaction force tracking.
+    TrackGrf {
+        /// Tracked components.
+        items: Vec<GrfTrackItem>,
     },
     /// Metabolic energy.
     Metabolic {
