@@ -61,6 +61,10 @@ pub struct CheckArgs {
     /// The problem file (TOML).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
+    /// Memory limit [GiB] for the estimated peak memory of a solve (default: 75% of physical
+    /// memory); a problem estimated above it is refused (exit 3).
+    #[arg(long, value_name = "GIB", value_parser = positive)]
+    pub memory_limit: Option<f64>,
 }
 
 /// Arguments of `hilltop solve`.
@@ -79,6 +83,10 @@ pub struct SolveArgs {
     /// Do not print the iteration table.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Memory limit [GiB] for the estimated peak memory (default: 75% of physical memory); a
+    /// problem estimated above it is refused before anything large is allocated (exit 3).
+    #[arg(long, value_name = "GIB", value_parser = positive)]
+    pub memory_limit: Option<f64>,
 }
 
 /// Arguments of `hilltop simulate`.

@@ -34,10 +34,31 @@ pub fn run(cli: Cli) -> Result<()> {
 /// `hilltop check`: load, transcribe, print the summary.
 fn check(args: CheckArgs) -> Result<()> {
     let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    // Before the real transcription, which is what would not fit.
+    let limit = memory_limit(args.memory_limit);
+    let est = hilltop_problem::memory::check_limit(&p, &limit)?;
     let s = crate::check::summary(&p)?;
     println!("hilltop check: {} is valid", args.file.display());
     print!("{s}");
+    let peak = est.iter().map(|e| e.bytes).max().unwrap_or(0);
+    // The default limit depends on the machine; the line does not (golden outputs).
+    let lim = match args.memory_limit {
+        Some(g) => format!("--memory-limit {g} GiB"),
+        None => "75% of physical memory; --memory-limit GIB".into(),
+    };
+    println!(
+        "memory      estimated peak {:.3} GiB for a solve (limit: {lim})",
+        peak as f64 / hilltop_problem::memory::GIB
+    );
     Ok(())
+}
+
+/// `--memory-limit GIB` or the default (75% of physical memory).
+fn memory_limit(gib: Option<f64>) -> hilltop_problem::memory::MemoryLimit {
+    gib.map_or_else(
+        hilltop_problem::memory::MemoryLimit::default_limit,
+        hilltop_problem::memory::MemoryLimit::gib,
+    )
 }
 
 /// `hilltop solve`: load, solve every stage, write the outputs, print the summary. Exit codes: 3
@@ -57,6 +78,7 @@ fn solve(args: SolveArgs) -> Result<()> {
     let opts = solve::RunOptions {
         verbose: !args.quiet,
         cancel: Some(crate::signal::flag()),
+        memory_limit: Some(memory_limit(args.memory_limit)),
     };
     let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
     let total = t0.elapsed();

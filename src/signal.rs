@@ -4,8 +4,11 @@
 //! QP (`SqpSolver::set_cancel_flag`), so `solve` stops cleanly and writes the current iterate;
 //! the handler then restores the default action of all three, so a second signal terminates at
 //! once (exit status 128 + signal number). The first is acknowledged on standard error at once.
-//! Not yet interruptible: problem setup and one derivative evaluation (issue 13). On non-Unix
-//! targets [`install`] does nothing.
+//! The flag is also checked during setup (the transcription, every few hundred mesh points:
+//! a stop there exits 5 with "interrupted during setup ..., nothing was written", as no iterate
+//! exists yet) and inside derivative evaluations (every few hundred term instances; the
+//! solve then ends at the last accepted iterate, written as interrupted). On non-Unix targets
+//! [`install`] does nothing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};

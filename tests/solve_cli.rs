@@ -476,3 +476,131 @@ fn fiber_equilibrium_applies_to_file_guesses() {
         );
     }
 }
+
+/// A stop signal during setup (issue 13, finding 2): transcribing pendulum at N = 100 000
+/// takes several seconds; SIGINT/SIGTERM after 1 s ends the run within about a second with
+/// exit 5 and the documented message (no iterate exists yet, nothing is written).
+#[cfg(unix)]
+#[test]
+fn stop_signals_during_setup_end_the_run_within_a_second() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let f = variant(
+        dir.path(),
+        "pendulum.toml",
+        &[("intervals = 50", "intervals = 100000")],
+        "",
+    );
+    for sig in ["INT", "TERM"] {
+        let out = dir.path().join(format!("out_{sig}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilltop"))
+            .args(["solve", f.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .stderr(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(1000));
+        let sent = Instant::now();
+        let status = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let exit = child.wait().unwrap();
+        let took = sent.elapsed();
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(exit.code(), Some(5), "SIG{sig}: {err}");
+        assert!(
+            took < Duration::from_secs(3),
+            "SIG{sig}: exited {took:?} after the signal"
+        );
+        assert!(
+            err.contains(
+                "error: interrupted during setup (transcribing stage 1/1), before the first \
+                 iterate existed; nothing was written"
+            ),
+            "SIG{sig}: {err}"
+        );
+        assert!(!out.exists(), "nothing written");
+    }
+}
+
+/// The memory check (issue 13): pendulum at N = 100 000 is estimated at 4.6 GiB (module docs
+/// of hilltop_problem::memory: 16 MiB + 950 B per nonzero, 5 200 018 nonzeros); a 2 GiB limit
+/// refuses it in `check` and `solve` (exit 3, the estimate and the limit in the message) before
+/// the transcription; 8 GiB lets `check` pass. gait2d_track at N = 100 000 (about 102 GiB)
+/// is refused under the default limit (75% of physical memory).
+#[test]
+fn problems_that_would_not_fit_in_memory_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = variant(
+        dir.path(),
+        "pendulum.toml",
+        &[("intervals = 50", "intervals = 100000")],
+        "",
+    );
+    let fs = f.to_str().unwrap();
+    let expected = format!(
+        "error: {fs}: stage 1/1 (backward_euler N = 100000: 800006 variables, 2200006 Jacobian \
+         and 3000012 Hessian nonzeros) needs an estimated 4.6 GiB of memory, more than the \
+         limit of 2.0 GiB (--memory-limit); use fewer intervals or raise the limit with \
+         --memory-limit GIB"
+    );
+    let out = dir.path().join("out");
+    for args in [
+        vec!["check", fs, "--memory-limit", "2"],
+        vec![
+            "solve",
+            fs,
+            "--memory-limit",
+            "2",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        let t0 = std::time::Instant::now();
+        let (code, _, err) = hilltop(&args, &root());
+        assert_eq!(code, 3, "{args:?}: {err}");
+        assert_eq!(err.lines().next().unwrap(), expected, "{args:?}");
+        // refused before the transcription (which alone takes seconds at this size)
+        assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
+    }
+    assert!(!out.exists());
+    let (code, stdout, err) = hilltop(&["check", fs, "--memory-limit", "8"], &root());
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        stdout.contains(
+            "memory      estimated peak 4.616 GiB for a solve (limit: --memory-limit 8 GiB)"
+        ),
+        "{stdout}"
+    );
+    // the default limit
+    let total_gib = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            let l = t.lines().find(|l| l.starts_with("MemTotal:"))?.to_string();
+            l.split_whitespace().nth(1)?.parse::<f64>().ok()
+        })
+        .map_or(0.0, |kb| kb / (1024.0 * 1024.0));
+    if total_gib > 128.0 {
+        println!("skipped the default-limit case: {total_gib:.0} GiB of memory");
+        return;
+    }
+    let data = format!("file = \"{}/problems/data/", root().display());
+    let g = variant(
+        dir.path(),
+        "gait2d_track.toml",
+        &[
+            ("intervals = 25", "intervals = 100000"),
+            ("file = \"data/", &data),
+        ],
+        "",
+    );
+    let (code, _, err) = hilltop(&["check", g.to_str().unwrap()], &root());
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("GiB physical memory); use fewer intervals or raise the limit"),
+        "{err}"
+    );
+}

@@ -52,6 +52,10 @@ pub enum CollocationError {
     /// The solver could not be set up.
     #[error("solver setup failed: {0}")]
     Solver(String),
+    /// The cancel flag was set while the problem was being transcribed
+    /// ([`crate::CollocationNlp::new_cancellable`]).
+    #[error("cancelled during transcription")]
+    Cancelled,
 }
 
 pub(crate) fn invalid_problem(problem: &str, reason: impl Into<String>) -> CollocationError {

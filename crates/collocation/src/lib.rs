@@ -64,7 +64,7 @@ pub use check::{
     CheckSettings, DerivativeKind, DerivativeReport, EntryError, check_derivatives, random_point,
 };
 pub use error::CollocationError;
-pub use nlp::{CollocationNlp, NlpSizes};
+pub use nlp::{CANCEL_CHECK_EVERY, CANCELLED_EVALUATION, CollocationNlp, NlpSizes};
 pub use problem::{
     Bounds, Constraint, Duration, Goal, Model, Ocp, ParameterInfo, Periodic, Phase, Prior, Tracked,
     Var, VarInfo,

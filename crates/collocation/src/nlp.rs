@@ -18,6 +18,7 @@
 
 use std::collections::HashMap;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use hilltop_sqp::{CscPattern, EvalError, HessianBlock, Nlp};
 
@@ -167,6 +168,20 @@ pub struct CollocationNlp {
     labels: Vec<String>,
     s: Scratch,
     gauss_newton: bool,
+    /// Stop request checked every [`CANCEL_CHECK_EVERY`] term instances of an evaluation.
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+/// How many term instances (or mesh points during transcription) pass between two looks at the
+/// cancel flag: one atomic load per block of this many, so a cancelled evaluation of even
+/// 10^6 instances ends within milliseconds, at no measurable cost.
+pub const CANCEL_CHECK_EVERY: usize = 256;
+
+/// The message of the [`EvalError`] an evaluation returns when the cancel flag is set.
+pub const CANCELLED_EVALUATION: &str = "cancelled through the cancel flag (during an evaluation)";
+
+fn is_set(flag: Option<&Arc<AtomicBool>>) -> bool {
+    flag.is_some_and(|f| f.load(Ordering::Relaxed))
 }
 
 impl std::fmt::Debug for CollocationNlp {
@@ -287,6 +302,19 @@ impl Builder {
 impl CollocationNlp {
     /// Transcribes `ocp` (validated first) with `transcription`.
     pub fn new(ocp: &Ocp, transcription: Transcription) -> Result<Self, CollocationError> {
+        Self::new_cancellable(ocp, transcription, None)
+    }
+
+    /// As [`Self::new`], but looks at `cancel` every [`CANCEL_CHECK_EVERY`] mesh points and
+    /// term instances and returns [`CollocationError::Cancelled`] once it is set (transcribing
+    /// 10^5 intervals takes seconds). The flag is kept: every later evaluation (objective,
+    /// gradient, constraints, Jacobian, Hessian) checks it too and returns an [`EvalError`]
+    /// with [`CANCELLED_EVALUATION`] once it is set.
+    pub fn new_cancellable(
+        ocp: &Ocp,
+        transcription: Transcription,
+        cancel: Option<Arc<AtomicBool>>,
+    ) -> Result<Self, CollocationError> {
         ocp.validate()?;
         let n_int = transcription.intervals;
         if n_int == 0 {
@@ -419,6 +447,9 @@ impl CollocationNlp {
                 }
             };
             for c in lay.points() {
+                if c % CANCEL_CHECK_EVERY == 0 && is_set(cancel.as_ref()) {
+                    return Err(CollocationError::Cancelled);
+                }
                 // Trapezoidal defects of interval c (between nodes c-1 and c).
                 if scheme == Scheme::Trapezoidal && c >= 1 {
                     for i in 0..lay.nx {
@@ -734,6 +765,7 @@ impl CollocationNlp {
             var_names,
             b,
             &duration_var,
+            cancel,
         )
     }
 
@@ -748,7 +780,9 @@ impl CollocationNlp {
         var_names: Vec<String>,
         b: Builder,
         duration_var: &[Option<usize>],
+        cancel: Option<Arc<AtomicBool>>,
     ) -> Result<Self, CollocationError> {
+        let stop = |k: usize| k % CANCEL_CHECK_EVERY == 0 && is_set(cancel.as_ref());
         let m = b.c_lower.len();
         let mut srcs = Vec::new();
         let mut dir_ranges = Vec::new();
@@ -762,7 +796,10 @@ impl CollocationNlp {
         let mut insts = Vec::with_capacity(b.pend.len());
         let mut inst_vars: Vec<Vec<usize>> = Vec::with_capacity(b.pend.len());
 
-        for p in &b.pend {
+        for (k, p) in b.pend.iter().enumerate() {
+            if stop(k) {
+                return Err(CollocationError::Cancelled);
+            }
             // Duration variable of the phase this instance belongs to.
             let tvar = duration_var.get(p.phase).copied().flatten();
             let d0 = dir_ranges.len();
@@ -883,7 +920,10 @@ impl CollocationNlp {
         // ---- patterns
         let mut jac_entries = Vec::new();
         let mut hess_entries = Vec::new();
-        for (inst, vars) in insts.iter().zip(&inst_vars) {
+        for (k, (inst, vars)) in insts.iter().zip(&inst_vars).enumerate() {
+            if stop(k) {
+                return Err(CollocationError::Cancelled);
+            }
             if inst.objective.is_none() {
                 for &row in &out_rows[inst.rows.r()] {
                     if row == NONE {
@@ -903,7 +943,13 @@ impl CollocationNlp {
             }
         }
         let jac_pat = CscPattern::from_entries(m, n, &jac_entries);
+        if stop(0) {
+            return Err(CollocationError::Cancelled);
+        }
         let hess_pat = CscPattern::from_entries(n, n, &hess_entries);
+        if stop(0) {
+            return Err(CollocationError::Cancelled);
+        }
         drop(jac_entries);
         drop(hess_entries);
 
@@ -916,7 +962,10 @@ impl CollocationNlp {
         let mut block_total = 0usize;
         let mut max_nd = 1;
         let mut max_out = 1;
-        for (inst, vars) in insts.iter_mut().zip(&inst_vars) {
+        for (k, (inst, vars)) in insts.iter_mut().zip(&inst_vars).enumerate() {
+            if stop(k) {
+                return Err(CollocationError::Cancelled);
+            }
             let nd = inst.dirs.len();
             max_nd = max_nd.max(nd);
             max_out = max_out.max(inst.nout as usize);
@@ -1037,7 +1086,24 @@ impl CollocationNlp {
             labels,
             s,
             gauss_newton,
+            cancel,
         })
+    }
+
+    /// Sets (or replaces) the flag the evaluations check (see [`Self::new_cancellable`]).
+    pub fn set_cancel_flag(&mut self, flag: Arc<AtomicBool>) {
+        self.cancel = Some(flag);
+    }
+
+    /// `Err` with [`CANCELLED_EVALUATION`] when instance `k` starts a check block and the flag
+    /// is set.
+    #[inline]
+    fn check_cancel(&self, k: usize) -> Result<(), EvalError> {
+        if k % CANCEL_CHECK_EVERY == 0 && is_set(self.cancel.as_ref()) {
+            Err(EvalError(CANCELLED_EVALUATION.into()))
+        } else {
+            Ok(())
+        }
     }
 
     /// Problem name.
@@ -1312,6 +1378,7 @@ impl Nlp for CollocationNlp {
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
         let mut f = 0.0;
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             if self.insts[k].objective.is_some() {
                 f += self.objective_instance(k, x)?;
             }
@@ -1322,6 +1389,7 @@ impl Nlp for CollocationNlp {
     fn gradient(&mut self, x: &[f64], grad: &mut [f64]) -> Result<(), EvalError> {
         grad.iter_mut().for_each(|g| *g = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             let inst = self.insts[k];
             let Some(obj) = inst.objective else {
                 continue;
@@ -1355,6 +1423,7 @@ impl Nlp for CollocationNlp {
     fn constraints(&mut self, x: &[f64], c: &mut [f64]) -> Result<(), EvalError> {
         c.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             let inst = self.insts[k];
             if inst.objective.is_some() {
                 continue;
@@ -1385,6 +1454,7 @@ impl Nlp for CollocationNlp {
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), EvalError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             let inst = self.insts[k];
             if inst.objective.is_some() || inst.jac.len() == 0 {
                 continue;
@@ -1423,6 +1493,7 @@ impl Nlp for CollocationNlp {
     ) -> Result<(), EvalError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             if !self.insts[k].nonlinear {
                 continue;
             }
@@ -1450,6 +1521,7 @@ impl Nlp for CollocationNlp {
         debug_assert_eq!(values.len(), self.block_total);
         values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             if !self.insts[k].nonlinear {
                 continue;
             }
@@ -1480,6 +1552,7 @@ impl Nlp for CollocationNlp {
         }
         values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.insts.len() {
+            self.check_cancel(k)?;
             if !self.insts[k].nonlinear {
                 continue;
             }

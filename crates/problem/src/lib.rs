@@ -28,6 +28,7 @@ pub mod curves;
 pub mod diag;
 pub mod error;
 pub mod exit;
+pub mod memory;
 pub mod model;
 pub mod names;
 pub mod output;

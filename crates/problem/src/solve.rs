@@ -31,6 +31,9 @@ pub struct RunOptions {
     /// A stop request: when set (e.g. by a signal handler), the solver ends after its current
     /// iteration and the run returns the iterate, marked interrupted.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Refuse (bad input) a problem whose estimated memory exceeds this, before anything
+    /// large is allocated ([`crate::memory::check_limit`]); `None`: no check.
+    pub memory_limit: Option<crate::memory::MemoryLimit>,
 }
 
 /// One stage's outcome.
@@ -136,6 +139,14 @@ pub fn run_stages(
     guess: Option<&DataTable>,
     opts: &RunOptions,
 ) -> Result<RunResult, Failure> {
+    if let Some(limit) = &opts.memory_limit {
+        crate::memory::check_limit(p, limit)?;
+    }
+    let cancelled = || {
+        opts.cancel
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+    };
     let ocp = build_ocp(p);
     let mut start = build_guess(p, &ocp, guess)
         .map_err(|e| input_error(p, "the initial guess cannot be built", e))?;
@@ -151,8 +162,23 @@ pub fn run_stages(
             break;
         }
         let t0 = Instant::now();
-        let nlp = CollocationNlp::new(&ocp, st.transcription)
-            .map_err(|e| input_error(p, "the problem cannot be transcribed", e))?;
+        let nlp = match CollocationNlp::new_cancellable(&ocp, st.transcription, opts.cancel.clone())
+        {
+            Ok(nlp) => nlp,
+            Err(hilltop_collocation::CollocationError::Cancelled) => {
+                if stages.is_empty() {
+                    return Err(Failure::Interrupted(format!(
+                        "interrupted during setup (transcribing stage {}/{}), before the first \
+                         iterate existed; nothing was written",
+                        k + 1,
+                        p.stages.len()
+                    )));
+                }
+                interrupted = true;
+                break;
+            }
+            Err(e) => return Err(input_error(p, "the problem cannot be transcribed", e)),
+        };
         let x0 = nlp
             .initial_guess(&start)
             .map_err(|e| input_error(p, "the initial guess does not fit the problem", e))?;
@@ -190,7 +216,8 @@ pub fn run_stages(
             .unwrap_or_default();
         let trajectories = solver.nlp().trajectories(&sol.x);
         let ok = sol.status.is_success();
-        if sol.status == SqpStatus::UserStop {
+        // Stopped by the flag: in a QP, between iterations, or an evaluation aborted by it.
+        if sol.status == SqpStatus::UserStop || cancelled() {
             interrupted = true;
         }
         start = trajectories.clone();

@@ -52,6 +52,11 @@ impl<N: Nlp> SqpSolver<N> {
         loop {
             self.set_trial(alpha, false);
             let trial = self.eval_trial(&mut run.st);
+            if trial.is_err() && self.cancelled() {
+                // The evaluation was aborted by the cancel flag: backtracking would only
+                // repeat that; stop at the accepted iterate.
+                return Err((SqpStatus::UserStop, trial.err().unwrap_or_default()));
+            }
             let (theta_t, phi_t) = match &trial {
                 Ok(ft) => (self.theta_trial(), *ft),
                 Err(_) => (f64::INFINITY, f64::INFINITY),

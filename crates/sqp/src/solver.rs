@@ -459,6 +459,13 @@ impl<N: Nlp> SqpSolver<N> {
         termination::kkt_residuals(&k, &mut self.w.gl)
     }
 
+    /// Whether the cancel flag is set.
+    pub(crate) fn cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
     /// Observer call, limits and the cancel flag; `Some` ends the solve.
     pub(crate) fn checkpoint(&mut self, run: &mut Run) -> Option<Stop> {
         run.info.iteration = run.iter;
@@ -540,7 +547,14 @@ impl<N: Nlp> SqpSolver<N> {
         }
         if let Err(e) = self.initialize(multipliers, &mut run) {
             run.diag.message = format!("evaluation at the starting point failed: {e}");
-            return Ok(self.finish(SqpStatus::NumericalError, f64::NAN, run));
+            // An NLP that checks the cancel flag inside its evaluations fails them once it is
+            // set: that is a stop request, not a numerical error.
+            let status = if self.cancelled() {
+                SqpStatus::UserStop
+            } else {
+                SqpStatus::NumericalError
+            };
+            return Ok(self.finish(status, f64::NAN, run));
         }
         let theta0 = self.theta();
         self.filter.reset(1e4 * theta0.max(1.0));
@@ -596,6 +610,11 @@ impl<N: Nlp> SqpSolver<N> {
                 Ok(()) => {}
                 Err((st, msg)) => {
                     run.diag.message = msg;
+                    if self.cancelled() {
+                        // Whatever failed (an evaluation aborted by the flag, a QP), the run
+                        // was asked to stop: the accepted iterate is the answer.
+                        break SqpStatus::UserStop;
+                    }
                     let kkt = self.kkt(false);
                     break if matches!(st, SqpStatus::LineSearchFailure | SqpStatus::QpFailure(_))
                         && termination::acceptable(&kkt, &self.settings)
