@@ -73,13 +73,22 @@ pub struct SolveArgs {
     /// The problem file (TOML).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
-    /// Output directory (created if missing; default `out/<problem name>`).
+    /// Output directory, replaced as a whole by this run (default `out/<file stem>-<hash of
+    /// the file's path>`).
     #[arg(short = 'o', long = "out", value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Initial guess from this file (a previous solution.sto, any .sto/.mot, or .csv),
     /// replacing the problem's `[guess]`.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "resume")]
     pub guess: Option<PathBuf>,
+    /// Continue the run saved in DIR exactly (its resume.bin: stage, every variable and the
+    /// multipliers); from a converged run the solve ends at iteration 0 or 1.
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// Replace the output folder even when it holds a converged run and this one fails or is
+    /// interrupted (without it, such a run goes beside it: DIR.failed-<n>, DIR.interrupted-<n>).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Do not print the iteration table.
     #[arg(short, long)]
     pub quiet: bool,
@@ -102,7 +111,7 @@ pub struct SimulateArgs {
     /// Take controls and initial state from a `hilltop solve` output directory (solution.sto).
     #[arg(long, value_name = "DIR", conflicts_with = "controls")]
     pub from_solution: Option<PathBuf>,
-    /// Output directory (created if missing; default `out/<problem name>_simulation`).
+    /// Output directory, replaced as a whole (default: solve's default folder + `_simulation`).
     #[arg(short = 'o', long = "out", value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Integrator.

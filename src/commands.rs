@@ -74,16 +74,45 @@ fn solve(args: SolveArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| solve::default_out_dir(&p));
+    check_out(&dir)?;
+    let resume = match &args.resume {
+        Some(d) => Some(std::sync::Arc::new(solve::read_resume(d)?)),
+        None => None,
+    };
     crate::signal::install();
     let opts = solve::RunOptions {
         verbose: !args.quiet,
         cancel: Some(crate::signal::flag()),
         memory_limit: Some(memory_limit(args.memory_limit)),
+        resume: resume.clone(),
     };
     let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
     let total = t0.elapsed();
-    let files = solve::write_outputs(&p, &r, &dir, total)?;
-    print_summary(&p, &r, &dir, &files, total);
+    let w = solve::write_outputs_with(&p, &r, &dir, total, args.overwrite)?;
+    print_summary(&p, &r, &w.dir, &w.files, total);
+    if let (Some(src), Some(g)) = (&r.guess_sources, &args.guess) {
+        println!(
+            "  {}",
+            hilltop_problem::describe_guess(&g.display().to_string(), src)
+        );
+    }
+    if let Some(rs) = &resume {
+        println!(
+            "  resumed from {}: stage {}/{}, every variable and multiplier as saved (run {})",
+            rs.file,
+            rs.stage + 1,
+            rs.stages,
+            rs.status
+        );
+    }
+    if w.kept_beside {
+        println!(
+            "  {} holds a converged run, kept; this run went to {} (--overwrite replaces it)",
+            dir.display(),
+            w.dir.display()
+        );
+    }
+    let dir = w.dir;
     match solve::exit_code(&p, &r) {
         crate::exit::SUCCESS => Ok(()),
         crate::exit::INTERRUPTED => Err(Failure::Interrupted(format!(
@@ -99,6 +128,17 @@ fn solve(args: SolveArgs) -> Result<()> {
         ))
         .into()),
     }
+}
+
+/// An output folder must be new, empty or an earlier run's (exit 3 otherwise, before any work).
+fn check_out(dir: &Path) -> Result<()> {
+    hilltop_problem::output::check_target(dir).map_err(|e| {
+        Failure::Input(Box::new(hilltop_problem::Diagnostic::file(
+            "--out",
+            e.to_string(),
+        )))
+    })?;
+    Ok(())
 }
 
 /// `hilltop curves`: the chapter's muscle curves.
@@ -176,7 +216,7 @@ fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total
         for (k, s) in r.stages.iter().enumerate() {
             println!(
                 "  stage {}/{}: {} N = {}: {} in {} iterations, objective {:.10e}",
-                k + 1,
+                r.first_stage + k + 1,
                 p.stages.len(),
                 s.transcription.scheme.name(),
                 s.transcription.intervals,
@@ -219,13 +259,15 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         t_end: args.t_end,
         dt: args.dt,
     };
-    let run = simulate::run(&p, &opts)?;
     let dir = args.out.clone().unwrap_or_else(|| {
         let mut d = solve::default_out_dir(&p).into_os_string();
         d.push("_simulation");
         PathBuf::from(d)
     });
-    let files = simulate::write_outputs(&p, &run, &dir)?;
+    check_out(&dir)?;
+    let run = simulate::run(&p, &opts)?;
+    let w = simulate::write_outputs(&p, &run, &dir)?;
+    let (dir, files) = (w.dir, w.files);
     let r = &run.result;
     if !args.quiet {
         println!(
@@ -291,7 +333,12 @@ fn fit(
     let dir = out
         .map(|d| d.to_path_buf())
         .unwrap_or_else(|| std::path::Path::new("out").join(&p.name));
+    check_out(&dir)?;
     let files = hilltop_fit::report::write(&p, &r, &dir)?;
+    let dir = files
+        .first()
+        .and_then(|f| f.parent())
+        .map_or(dir.clone(), Path::to_path_buf);
     if !quiet {
         print!("{}", hilltop_fit::report::text(&p, &r));
     }

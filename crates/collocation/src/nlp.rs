@@ -447,7 +447,7 @@ impl CollocationNlp {
                 }
             };
             for c in lay.points() {
-                if c % CANCEL_CHECK_EVERY == 0 && is_set(cancel.as_ref()) {
+                if c.is_multiple_of(CANCEL_CHECK_EVERY) && is_set(cancel.as_ref()) {
                     return Err(CollocationError::Cancelled);
                 }
                 // Trapezoidal defects of interval c (between nodes c-1 and c).
@@ -782,7 +782,7 @@ impl CollocationNlp {
         duration_var: &[Option<usize>],
         cancel: Option<Arc<AtomicBool>>,
     ) -> Result<Self, CollocationError> {
-        let stop = |k: usize| k % CANCEL_CHECK_EVERY == 0 && is_set(cancel.as_ref());
+        let stop = |k: usize| k.is_multiple_of(CANCEL_CHECK_EVERY) && is_set(cancel.as_ref());
         let m = b.c_lower.len();
         let mut srcs = Vec::new();
         let mut dir_ranges = Vec::new();
@@ -1099,7 +1099,7 @@ impl CollocationNlp {
     /// is set.
     #[inline]
     fn check_cancel(&self, k: usize) -> Result<(), EvalError> {
-        if k % CANCEL_CHECK_EVERY == 0 && is_set(self.cancel.as_ref()) {
+        if k.is_multiple_of(CANCEL_CHECK_EVERY) && is_set(self.cancel.as_ref()) {
             Err(EvalError(CANCELLED_EVALUATION.into()))
         } else {
             Ok(())

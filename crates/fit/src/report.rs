@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use hilltop_problem::error::{Context, Result};
 use serde_json::json;
 
-use hilltop_problem::output::write_atomic;
+use hilltop_problem::output::write_files_and_summary;
 use hilltop_problem::plot::{Dash, Figure, Legend, Panel, Series};
 
 use super::schema::Role;
@@ -291,20 +291,16 @@ pub fn params_toml(m: &hilltop_muscle::Muscle) -> Result<String> {
     toml::to_string(&m.params).context("cannot write muscle parameters as TOML")
 }
 
-/// Writes every output into `dir` (created if missing); returns the files written.
+/// Writes every output into `dir` as one run (hilltop-problem's
+/// `output::write_files_and_summary`: a temporary folder swapped in as a whole; a fit that did
+/// not converge into a folder holding a converged one goes beside it, `<dir>.failed-<n>`);
+/// returns the files written (full paths, so their folder shows where they went).
 pub fn write(p: &FitProblem, r: &FitResult, dir: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let mut files = Vec::new();
+    let mut files: Vec<(String, String)> = Vec::new();
     let mut put = |name: &str, body: String| -> Result<()> {
-        let f = dir.join(name);
-        write_atomic(&f, body.as_bytes())?;
-        files.push(f);
+        files.push((name.to_string(), body));
         Ok(())
     };
-    put(
-        "summary.json",
-        serde_json::to_string_pretty(&summary_json(p, r))? + "\n",
-    )?;
     let mut csv = String::from("name,value,se,lower_ci,upper_ci,start,lower,upper,on_bound\n");
     for q in &r.params {
         let f = |x: Option<f64>| x.map_or(String::new(), num);
@@ -394,5 +390,6 @@ pub fn write(p: &FitProblem, r: &FitResult, dir: &Path) -> Result<Vec<PathBuf>> 
     }
     put("muscles.toml", snippet)?;
     put("report.txt", text(p, r))?;
-    Ok(files)
+    let w = write_files_and_summary(dir, &files, &[], &summary_json(p, r), false)?;
+    Ok(w.files.iter().map(|n| w.dir.join(n)).collect())
 }

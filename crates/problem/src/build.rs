@@ -269,9 +269,44 @@ fn formula_guess(p: &Problem, pi: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 /// (time shifted to start at 0; rotational columns converted when in degrees) with every
 /// missing variable taken from the problem's own guess.
 pub fn guess_from_table(p: &Problem, pi: usize, t: &DataTable) -> Trajectory {
+    guess_from_table_sources(p, pi, t).0
+}
+
+/// Which variables of a guess came from a table.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GuessSources {
+    /// The table is a complete Hilltop solution of this model: used as saved.
+    pub complete: bool,
+    /// State and control names whose values came from the table.
+    pub from_table: Vec<String>,
+    /// State and control names filled by the problem's `[guess]` rules.
+    pub from_rules: Vec<String>,
+    /// Fiber lengths set by the fiber-equilibrium rule (`fibers = "equilibrium"`), also where
+    /// the table has them (not in `from_table` then).
+    pub equilibrium: Vec<String>,
+}
+
+/// [`guess_from_table`] and which variables came from the table.
+pub fn guess_from_table_sources(
+    p: &Problem,
+    pi: usize,
+    t: &DataTable,
+) -> (Trajectory, GuessSources) {
     if let Some(mut tr) = read_trajectory(t, &p.labels) {
         tr.phase = p.phases[pi].name.clone();
-        return tr;
+        let from_table = tr
+            .state_names
+            .iter()
+            .chain(&tr.control_names)
+            .cloned()
+            .collect();
+        let src = GuessSources {
+            complete: true,
+            from_table,
+            from_rules: Vec::new(),
+            equilibrium: Vec::new(),
+        };
+        return (tr, src);
     }
     let ns = p.dynamics.states.len();
     let nc = p.dynamics.controls.len();
@@ -310,7 +345,20 @@ pub fn guess_from_table(p: &Problem, pi: usize, t: &DataTable) -> Trajectory {
     let controls = (0..nrow)
         .map(|k| (0..nc).map(|j| ccol[j].map_or(u[j], |c| c[k])).collect())
         .collect();
-    Trajectory {
+    let mut src = GuessSources::default();
+    let names = p.labels.state_names.iter().chain(&p.labels.control_names);
+    let given = scol
+        .iter()
+        .map(Option::is_some)
+        .chain(ccol.iter().map(Option::is_some));
+    for (n, g) in names.zip(given) {
+        if g {
+            src.from_table.push(n.clone());
+        } else {
+            src.from_rules.push(n.clone());
+        }
+    }
+    let tr = Trajectory {
         phase: p.phases[pi].name.clone(),
         duration,
         time: time.clone(),
@@ -321,7 +369,8 @@ pub fn guess_from_table(p: &Problem, pi: usize, t: &DataTable) -> Trajectory {
         controls,
         state_derivatives: Vec::new(),
         parameters: Vec::new(),
-    }
+    };
+    (tr, src)
 }
 
 /// Nodes of a guess with equilibrium fibers.
@@ -330,7 +379,9 @@ pub const EQUILIBRIUM_GUESS_NODES: usize = 101;
 /// Puts every fiber length of `g` at static equilibrium (hilltop-muscle's
 /// `equilibrium_fiber_length`: Eq. 41 with zero velocities, shortest root) for the node's
 /// activation and muscle length, with backward-difference derivatives on the node grid.
-fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
+/// Returns the fiber states it set.
+fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<Vec<String>, String> {
+    let mut set = Vec::new();
     let col = |g: &Trajectory, n: &str| g.state_names.iter().position(|s| s == n);
     let qcols: Vec<Option<usize>> = p
         .model
@@ -345,6 +396,7 @@ fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
         else {
             continue;
         };
+        set.push(fiber_state(name));
         g.set_state_with(l, |k, s| {
             for (qj, c) in q.iter_mut().zip(&qcols) {
                 *qj = c.map_or(0.0, |i| s[i]);
@@ -361,7 +413,7 @@ fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<(), String> {
                 })
         })?;
     }
-    Ok(())
+    Ok(set)
 }
 
 /// One guess trajectory per phase: from `file` (overriding the problem's guess) or the
@@ -371,14 +423,31 @@ pub fn build_guess(
     ocp: &Ocp,
     file: Option<&DataTable>,
 ) -> Result<Vec<Trajectory>, String> {
+    build_guess_sources(p, ocp, file).map(|(g, _)| g)
+}
+
+/// [`build_guess`] and, when a table was used, which variables came from it (the first
+/// phase's). With `fibers = "equilibrium"` the rule replaces every fiber length, also a table's
+/// (issue 13, finding 4, is open: from a saved solution the SQP then starts at the equilibrium
+/// fibers; without the rule, from the exact solution but without multipliers, it fails in
+/// restoration; `--resume` restores a run exactly).
+pub fn build_guess_sources(
+    p: &Problem,
+    ocp: &Ocp,
+    file: Option<&DataTable>,
+) -> Result<(Vec<Trajectory>, Option<GuessSources>), String> {
     let file = file.or(p.guess.file.as_ref().map(|f| &f.table));
-    (0..p.phases.len())
+    let mut sources = None;
+    let guesses = (0..p.phases.len())
         .map(|pi| match file {
             Some(t) if t.time.len() >= 2 => {
-                let mut g = guess_from_table(p, pi, t);
+                let (mut g, mut src) = guess_from_table_sources(p, pi, t);
                 if p.guess.fiber_equilibrium {
-                    equilibrate_fibers(p, &mut g)?;
+                    src.equilibrium = equilibrate_fibers(p, &mut g)?;
+                    src.from_table.retain(|n| !src.equilibrium.contains(n));
+                    src.from_rules.retain(|n| !src.equilibrium.contains(n));
                 }
+                sources.get_or_insert(src);
                 Ok(g)
             }
             _ => {
@@ -396,5 +465,31 @@ pub fn build_guess(
                 Ok(g)
             }
         })
-        .collect()
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok((guesses, sources))
+}
+
+/// The console line on where a guess table's values went, e.g. `guess: 1 of 8 variables from
+/// q.csv (q); from the problem's [guess]: q_dot, ...; fiber lengths from the equilibrium rule:
+/// muscle1_l, muscle2_l`.
+pub fn describe_guess(file: &str, src: &GuessSources) -> String {
+    let total = src.from_table.len() + src.from_rules.len() + src.equilibrium.len();
+    let mut s = format!(
+        "guess: {} of {total} variables from {file} ({})",
+        src.from_table.len(),
+        if src.complete {
+            "a complete Hilltop solution".to_string()
+        } else {
+            src.from_table.join(", ")
+        }
+    );
+    if !src.from_rules.is_empty() {
+        s.push_str("; from the problem's [guess]: ");
+        s.push_str(&src.from_rules.join(", "));
+    }
+    if !src.equilibrium.is_empty() {
+        s.push_str("; fiber lengths from the equilibrium rule: ");
+        s.push_str(&src.equilibrium.join(", "));
+    }
+    s
 }

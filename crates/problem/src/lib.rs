@@ -46,7 +46,10 @@ use std::sync::Arc;
 use hilltop_collocation::{Bounds, Duration, Periodic, Transcription};
 use hilltop_sqp::SqpSettings;
 
-pub use build::{build_guess, build_ocp, guess_from_table};
+pub use build::{
+    GuessSources, build_guess, build_guess_sources, build_ocp, describe_guess, guess_from_table,
+    guess_from_table_sources,
+};
 pub use diag::Diagnostic;
 pub use error::OutputError;
 pub use exit::Failure;

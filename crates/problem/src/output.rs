@@ -37,19 +37,155 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result
 }
 
-/// Writes each `(file name, contents)` of `files` and then `summary` as pretty JSON
-/// (`summary.json`) into `dir`, each atomically; the summary goes last, so its presence marks a
-/// complete set.
+/// Where a run's outputs went ([`write_files_and_summary`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// The folder that holds them: the requested one, or, when that held a successful run and
+    /// this one did not succeed, a sibling `<name>.failed-<n>` / `<name>.interrupted-<n>`.
+    pub dir: PathBuf,
+    /// The files written (names inside `dir`).
+    pub files: Vec<String>,
+    /// `dir` is a sibling because the requested folder holds a successful run that was kept.
+    pub kept_beside: bool,
+}
+
+/// Whether a folder may receive a run: it does not exist, is empty, or holds an earlier run
+/// (a `summary.json`). Anything else is refused, so that replacing the folder as a whole never
+/// deletes files that are not Hilltop's.
+pub fn check_target(dir: &Path) -> Result<()> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        bail!("{} exists and is not a folder", dir.display());
+    }
+    let empty = fs::read_dir(dir)
+        .with_context(|| format!("cannot read output folder {}", dir.display()))?
+        .next()
+        .is_none();
+    if !empty && !dir.join("summary.json").is_file() {
+        bail!(
+            "{} is not empty and holds no Hilltop run (no summary.json); an output folder is \
+             replaced as a whole, so choose a new or empty folder",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// `true` when `dir/summary.json` says `"success": true`.
+fn holds_success(dir: &Path) -> bool {
+    fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v["success"] == serde_json::Value::Bool(true))
+}
+
+/// Writes one run into `dir` as a whole: every `(file name, contents)` of `files` (text) and
+/// `binary`, then `summary` as pretty JSON (`summary.json`, last, so its presence marks a
+/// complete set), into a temporary sibling folder `.<name>.tmp-<pid>`, which then replaces
+/// `dir` (old folder renamed away, new one renamed in, old one removed): no file of an earlier
+/// run remains. One exception: when `dir` holds a successful run (`"success": true`), the new
+/// run is not successful (its summary's `success` is false) and `overwrite` is false, the old
+/// run is kept and the new one goes beside it into `<name>.interrupted-<n>` (its `status` is
+/// `interrupted`) or `<name>.failed-<n>` (first free n >= 1). `dir` must pass
+/// [`check_target`].
 pub fn write_files_and_summary(
     dir: &Path,
     files: &[(String, String)],
+    binary: &[(String, Vec<u8>)],
     summary: &impl serde::Serialize,
-) -> Result<()> {
+    overwrite: bool,
+) -> Result<Written> {
+    check_target(dir)?;
+    // The text from the struct itself (field order as declared); the value only to read
+    // `success` and `status`.
     let json = serde_json::to_string_pretty(summary).context("cannot serialize summary.json")?;
-    for (name, text) in files {
-        write_atomic(&dir.join(name), text.as_bytes())?;
+    let value = serde_json::to_value(summary).context("cannot serialize summary.json")?;
+    let success = value["success"] == serde_json::Value::Bool(true);
+    let label = if value["status"] == "interrupted" {
+        "interrupted"
+    } else {
+        "failed"
+    };
+    let name = dir
+        .file_name()
+        .with_context(|| format!("{} is not a folder path", dir.display()))?
+        .to_string_lossy()
+        .into_owned();
+    let parent = dir
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    fs::create_dir_all(parent)
+        .with_context(|| format!("cannot create output directory {}", parent.display()))?;
+    let pid = std::process::id();
+    let tmp = parent.join(format!(".{name}.tmp-{pid}"));
+    if tmp.exists() {
+        let _ = fs::remove_dir_all(&tmp);
     }
-    write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())
+    fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let written = (|| -> Result<Vec<String>> {
+        let mut names = Vec::new();
+        for (n, text) in files {
+            write_atomic(&tmp.join(n), text.as_bytes())?;
+            names.push(n.clone());
+        }
+        for (n, bytes) in binary {
+            write_atomic(&tmp.join(n), bytes)?;
+            names.push(n.clone());
+        }
+        write_atomic(&tmp.join("summary.json"), (json + "\n").as_bytes())?;
+        names.push("summary.json".into());
+        Ok(names)
+    })();
+    let names = match written {
+        Ok(n) => n,
+        Err(e) => {
+            let _ = fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+    };
+    if !dir.exists() {
+        fs::rename(&tmp, dir)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), dir.display()))?;
+        return Ok(Written {
+            dir: dir.to_path_buf(),
+            files: names,
+            kept_beside: false,
+        });
+    }
+    if !success && !overwrite && holds_success(dir) {
+        let beside = (1..)
+            .map(|n| parent.join(format!("{name}.{label}-{n}")))
+            .find(|c| !c.exists())
+            .expect("a free name");
+        fs::rename(&tmp, &beside)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), beside.display()))?;
+        return Ok(Written {
+            dir: beside,
+            files: names,
+            kept_beside: true,
+        });
+    }
+    let old = parent.join(format!(".{name}.old-{pid}"));
+    if old.exists() {
+        let _ = fs::remove_dir_all(&old);
+    }
+    fs::rename(dir, &old)
+        .with_context(|| format!("cannot move {} away to {}", dir.display(), old.display()))?;
+    if let Err(e) = fs::rename(&tmp, dir) {
+        let _ = fs::rename(&old, dir);
+        return Err(e)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), dir.display()));
+    }
+    fs::remove_dir_all(&old)
+        .with_context(|| format!("cannot remove the earlier run in {}", old.display()))?;
+    Ok(Written {
+        dir: dir.to_path_buf(),
+        files: names,
+        kept_beside: false,
+    })
 }
 
 /// A table of equally long named columns (names carry units, e.g. `"t [s]"`).

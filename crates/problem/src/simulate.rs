@@ -21,7 +21,7 @@
 //! trapezoidal has controls at the nodes and interpolates them linearly.
 
 use std::collections::BTreeMap;
-use std::fs;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration as WallTime, Instant};
 
@@ -35,7 +35,7 @@ use hilltop_sim::{
 };
 use serde::Serialize;
 
-use crate::error::{Context, Result};
+use crate::error::Result;
 use crate::exit::Failure;
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
@@ -956,11 +956,10 @@ fn sto_text(title: &str, header: &[(&str, String)], table: &Table) -> String {
     s
 }
 
-/// Writes the outputs of a simulation into `dir` atomically (see the module docs); returns the
-/// file names.
-pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<Vec<String>> {
-    fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+/// Writes the outputs of a simulation into `dir` as one run (see the module docs and
+/// [`crate::output::write_files_and_summary`]: no stale file of an earlier run remains; a
+/// failed simulation into a folder holding a successful one goes beside it); returns where.
+pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<crate::output::Written> {
     let m = &run.model;
     let r = &run.result;
     let status = if success(run) { "success" } else { "failed" };
@@ -1088,8 +1087,7 @@ pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<Vec<S
             })
             .collect(),
         deviation_from_solution,
-        outputs: names.clone(),
+        outputs: names,
     };
-    write_files_and_summary(dir, &files, &summary)?;
-    Ok(names)
+    write_files_and_summary(dir, &files, &[], &summary, false)
 }

@@ -15,13 +15,13 @@ use hilltop_sqp::{
 };
 use serde::Serialize;
 
-use crate::error::{Context, Result};
+use crate::error::Result;
 use crate::exit::Failure;
 use crate::model::{activation_state, excitation_control, fiber_state, speed_state};
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
 use crate::sto::{DataTable, write_trajectory};
-use crate::{Diagnostic, Problem, build_guess, build_ocp};
+use crate::{Diagnostic, Problem, build_ocp};
 
 /// Options of a run.
 #[derive(Clone, Debug, Default)]
@@ -34,6 +34,186 @@ pub struct RunOptions {
     /// Refuse (bad input) a problem whose estimated memory exceeds this, before anything
     /// large is allocated ([`crate::memory::check_limit`]); `None`: no check.
     pub memory_limit: Option<crate::memory::MemoryLimit>,
+    /// Continue an earlier run exactly ([`read_resume`]): its stage, every variable and the
+    /// multipliers as saved in its `resume.bin`; stages before it are skipped.
+    pub resume: Option<Arc<Resume>>,
+}
+
+/// An earlier run's last iterate as saved in `resume.bin` by [`write_outputs`]: the NLP vector
+/// `x` (every state, control, parameter and free final time of every phase, in the NLP's
+/// order), its constraint and bound multipliers, the stage it belongs to and what identifies
+/// that stage's NLP (sizes, a hash of its structure).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resume {
+    /// The file it came from (for messages).
+    pub file: String,
+    /// Stage index (0-based) the iterate belongs to.
+    pub stage: usize,
+    /// Stages of the run that wrote it.
+    pub stages: usize,
+    /// Scheme name and intervals of that stage.
+    pub scheme: String,
+    /// Intervals of that stage.
+    pub intervals: usize,
+    /// Variables, constraints, Jacobian and Hessian nonzeros of that stage's NLP.
+    pub sizes: [usize; 4],
+    /// [`structure_hash`] of that stage's NLP.
+    pub structure_hash: u64,
+    /// Status of the run that wrote it.
+    pub status: String,
+    /// The NLP vector.
+    pub x: Vec<f64>,
+    /// Constraint multipliers (hilltop-sqp's convention).
+    pub lambda: Vec<f64>,
+    /// Variable-bound multipliers.
+    pub bound_multipliers: Vec<f64>,
+}
+
+/// First line of `resume.bin`.
+pub const RESUME_MAGIC: &str = "hilltop-resume 1";
+
+/// FNV-1a (64 bit) over the NLP's structure: sizes, Jacobian and Hessian patterns, and every
+/// variable and row name; a problem whose NLP differs in any of these cannot take a saved
+/// iterate.
+pub fn structure_hash(nlp: &CollocationNlp) -> u64 {
+    use hilltop_sqp::Nlp;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    let (n, m) = (nlp.num_variables(), nlp.num_constraints());
+    eat(&(n as u64).to_le_bytes());
+    eat(&(m as u64).to_le_bytes());
+    for pat in [nlp.jacobian_pattern(), nlp.hessian_pattern()] {
+        for v in pat.colptr.iter().chain(&pat.rowval) {
+            eat(&(*v as u64).to_le_bytes());
+        }
+    }
+    for j in 0..n {
+        eat(nlp.variable_name(j).as_bytes());
+        eat(b"\n");
+    }
+    for i in 0..m {
+        eat(nlp.constraint_name(i).as_bytes());
+        eat(b"\n");
+    }
+    h
+}
+
+#[derive(Serialize, serde::Deserialize)]
+struct ResumeHeader {
+    problem: String,
+    stage: usize,
+    stages: usize,
+    scheme: String,
+    intervals: usize,
+    variables: usize,
+    constraints: usize,
+    jacobian_nonzeros: usize,
+    hessian_nonzeros: usize,
+    structure_hash: String,
+    status: String,
+}
+
+/// The bytes of `resume.bin` for the last stage of `r`: the line [`RESUME_MAGIC`], one line of
+/// JSON (the header: stage, sizes, structure hash, status), then `x`, `lambda` and the bound
+/// multipliers as little-endian f64 (exact).
+pub fn resume_bytes(p: &Problem, r: &RunResult) -> Vec<u8> {
+    let last = r.last();
+    let header = ResumeHeader {
+        problem: p.name.clone(),
+        stage: r.first_stage + r.stages.len() - 1,
+        stages: p.stages.len(),
+        scheme: last.transcription.scheme.name().to_string(),
+        intervals: last.transcription.intervals,
+        variables: last.sizes.variables,
+        constraints: last.sizes.constraints,
+        jacobian_nonzeros: last.sizes.jacobian_nnz,
+        hessian_nonzeros: last.sizes.hessian_nnz,
+        structure_hash: format!("{:016x}", last.structure_hash),
+        status: outcome(p, r).to_string(),
+    };
+    let mut out = format!(
+        "{RESUME_MAGIC}\n{}\n",
+        serde_json::to_string(&header).unwrap_or_default()
+    )
+    .into_bytes();
+    for v in last
+        .x
+        .iter()
+        .chain(&last.lambda)
+        .chain(&last.bound_multipliers)
+    {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out
+}
+
+/// Reads `DIR/resume.bin` (written by every solve). Errors name the file and what is wrong.
+pub fn read_resume(dir: &Path) -> Result<Resume, Failure> {
+    let path = dir.join("resume.bin");
+    let file = path.display().to_string();
+    let bad = |msg: String| Failure::from(Diagnostic::file(&file, msg));
+    let bytes = fs::read(&path).map_err(|e| {
+        bad(if e.kind() == std::io::ErrorKind::NotFound {
+            "cannot read the resume file: no such file (a folder written by `hilltop solve` \
+             holds one)"
+                .into()
+        } else {
+            format!("cannot read the resume file: {e}")
+        })
+    })?;
+    let mut lines = bytes.splitn(3, |&b| b == b'\n');
+    let (Some(magic), Some(head), Some(data)) = (lines.next(), lines.next(), lines.next()) else {
+        return Err(bad(
+            "expected a Hilltop resume file (a header and the data)".into(),
+        ));
+    };
+    if magic != RESUME_MAGIC.as_bytes() {
+        return Err(bad(format!(
+            "expected the first line `{RESUME_MAGIC}` of a Hilltop resume file"
+        )));
+    }
+    let h: ResumeHeader = serde_json::from_slice(head)
+        .map_err(|e| bad(format!("line 2: the header is not valid: {e}")))?;
+    let (n, m) = (h.variables, h.constraints);
+    let count = 2 * n + m;
+    if data.len() != 8 * count {
+        return Err(bad(format!(
+            "expected {count} numbers ({n} variables, {m} multipliers, {n} bound multipliers) \
+             after the header, found {} bytes",
+            data.len()
+        )));
+    }
+    let vals: Vec<f64> = data
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
+        return Err(bad(format!("number {k} after the header is {}", vals[k])));
+    }
+    let structure_hash = u64::from_str_radix(&h.structure_hash, 16).map_err(|_| {
+        bad(format!(
+            "line 2: `structure_hash` `{}` is not 16 hex digits",
+            h.structure_hash
+        ))
+    })?;
+    Ok(Resume {
+        file,
+        stage: h.stage,
+        stages: h.stages,
+        scheme: h.scheme,
+        intervals: h.intervals,
+        sizes: [n, m, h.jacobian_nonzeros, h.hessian_nonzeros],
+        structure_hash,
+        status: h.status,
+        x: vals[..n].to_vec(),
+        lambda: vals[n..n + m].to_vec(),
+        bound_multipliers: vals[n + m..].to_vec(),
+    })
 }
 
 /// One stage's outcome.
@@ -65,6 +245,14 @@ pub struct StageResult {
     pub kkt_history: Vec<f64>,
     /// Clarabel iterations of every SQP iteration (iteration 0 first, 0 there).
     pub qp_history: Vec<usize>,
+    /// The final NLP vector.
+    pub x: Vec<f64>,
+    /// Its constraint multipliers.
+    pub lambda: Vec<f64>,
+    /// Its variable-bound multipliers.
+    pub bound_multipliers: Vec<f64>,
+    /// [`structure_hash`] of this stage's NLP.
+    pub structure_hash: u64,
 }
 
 /// The outcome of all stages that ran (the last one is the answer).
@@ -72,6 +260,10 @@ pub struct StageResult {
 pub struct RunResult {
     /// Stages in order (stops after the first that fails).
     pub stages: Vec<StageResult>,
+    /// Index of the first stage in `stages` (0, or the stage a resumed run started at).
+    pub first_stage: usize,
+    /// Which variables of the first stage's start came from a guess table (`None`: no table).
+    pub guess_sources: Option<crate::GuessSources>,
     /// Ctrl-C arrived.
     pub interrupted: bool,
 }
@@ -83,7 +275,9 @@ impl RunResult {
     }
     /// Whether the final stage converged (or reached the acceptable level) and every stage ran.
     pub fn success(&self, p: &Problem) -> bool {
-        !self.interrupted && self.stages.len() == p.stages.len() && self.last().status.is_success()
+        !self.interrupted
+            && self.first_stage + self.stages.len() == p.stages.len()
+            && self.last().status.is_success()
     }
 }
 
@@ -148,11 +342,27 @@ pub fn run_stages(
             .is_some_and(|f| f.load(Ordering::SeqCst))
     };
     let ocp = build_ocp(p);
-    let mut start = build_guess(p, &ocp, guess)
+    let (mut start, guess_sources) = crate::build_guess_sources(p, &ocp, guess)
         .map_err(|e| input_error(p, "the initial guess cannot be built", e))?;
     let mut stages: Vec<StageResult> = Vec::new();
     let mut interrupted = false;
-    for (k, st) in p.stages.iter().enumerate() {
+    let resume = opts.resume.as_deref();
+    if let Some(rs) = resume
+        && (rs.stages != p.stages.len() || rs.stage >= p.stages.len())
+    {
+        return Err(Failure::from(Diagnostic::file(
+            &rs.file,
+            format!(
+                "saved at stage {}/{}, but this problem has {} stages; resume only with the \
+                 problem file that wrote it",
+                rs.stage + 1,
+                rs.stages,
+                p.stages.len()
+            ),
+        )));
+    }
+    let first_stage = resume.map_or(0, |r| r.stage);
+    for (k, st) in p.stages.iter().enumerate().skip(first_stage) {
         if opts
             .cancel
             .as_ref()
@@ -179,10 +389,58 @@ pub fn run_stages(
             }
             Err(e) => return Err(input_error(p, "the problem cannot be transcribed", e)),
         };
-        let x0 = nlp
-            .initial_guess(&start)
-            .map_err(|e| input_error(p, "the initial guess does not fit the problem", e))?;
         let sizes = nlp.sizes();
+        let structure = structure_hash(&nlp);
+        let resumed = resume.filter(|r| r.stage == k);
+        let x0 = match resumed {
+            Some(rs) => {
+                let have = [
+                    sizes.variables,
+                    sizes.constraints,
+                    sizes.jacobian_nnz,
+                    sizes.hessian_nnz,
+                ];
+                if have != rs.sizes
+                    || structure != rs.structure_hash
+                    || st.transcription.intervals != rs.intervals
+                    || st.transcription.scheme.name() != rs.scheme
+                {
+                    return Err(Failure::from(Diagnostic::file(
+                        &rs.file,
+                        format!(
+                            "saved for a different NLP: stage {}/{} {} N = {} with {} variables, \
+                             {} constraints, {} Jacobian and {} Hessian nonzeros, structure \
+                             {:016x}; this problem's stage is {} N = {} with {} variables, {} \
+                             constraints, {} Jacobian and {} Hessian nonzeros, structure \
+                             {structure:016x}; resume only with the problem file that wrote it",
+                            rs.stage + 1,
+                            rs.stages,
+                            rs.scheme,
+                            rs.intervals,
+                            rs.sizes[0],
+                            rs.sizes[1],
+                            rs.sizes[2],
+                            rs.sizes[3],
+                            rs.structure_hash,
+                            st.transcription.scheme.name(),
+                            st.transcription.intervals,
+                            have[0],
+                            have[1],
+                            have[2],
+                            have[3]
+                        ),
+                    )));
+                }
+                rs.x.clone()
+            }
+            None => nlp
+                .initial_guess(&start)
+                .map_err(|e| input_error(p, "the initial guess does not fit the problem", e))?,
+        };
+        let multipliers = resumed.map(|rs| hilltop_sqp::Multipliers {
+            lambda: rs.lambda.clone(),
+            bound_multipliers: rs.bound_multipliers.clone(),
+        });
         let mut solver = SqpSolver::new(nlp, st.settings.clone())
             .map_err(|e| input_error(p, "the solver cannot be set up", e))?;
         if let Some(flag) = &opts.cancel {
@@ -208,7 +466,7 @@ pub fn run_stages(
         });
         let setup_time = t0.elapsed();
         let sol = solver
-            .solve(&x0, None)
+            .solve(&x0, multipliers.as_ref())
             .map_err(|e| input_error(p, "the solver rejected the start point", e))?;
         let breakdown = solver
             .nlp_mut()
@@ -239,6 +497,10 @@ pub fn run_stages(
             trajectories,
             kkt_history,
             qp_history,
+            x: sol.x,
+            lambda: sol.lambda,
+            bound_multipliers: sol.bound_multipliers,
+            structure_hash: structure,
         });
         if !ok || interrupted {
             break;
@@ -251,6 +513,12 @@ pub fn run_stages(
     }
     Ok(RunResult {
         stages,
+        first_stage,
+        guess_sources: if resume.is_some() {
+            None
+        } else {
+            guess_sources
+        },
         interrupted,
     })
 }
@@ -520,17 +788,31 @@ pub fn exit_code(p: &Problem, r: &RunResult) -> u8 {
     }
 }
 
-/// Writes into `dir` (atomically, file by file): `solution.sto` (and `solution_<phase>.sto` for
-/// further phases), `solution.csv` (and per phase), `summary.json`, and the SVG plots
-/// `coordinates.svg`, `activations.svg`, `muscle_forces.svg`. Returns the file names.
+/// Writes one run into `dir`: `solution.sto` (and `solution_<phase>.sto` for further phases),
+/// `solution.csv` (and per phase), the SVG plots `coordinates.svg`, `activations.svg`,
+/// `muscle_forces.svg`, `resume.bin` ([`resume_bytes`], for `--resume`) and `summary.json`.
+/// As [`write_outputs_with`] without `overwrite`; returns the file names.
 pub fn write_outputs(
     p: &Problem,
     r: &RunResult,
     dir: &Path,
     total: Duration,
 ) -> Result<Vec<String>> {
-    fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    write_outputs_with(p, r, dir, total, false).map(|w| w.files)
+}
+
+/// [`write_outputs`], returning where the run went: all files are written into a temporary
+/// folder that replaces `dir` as a whole (no stale file of an earlier run remains), except
+/// that a failed or interrupted run into a folder holding a converged one goes beside it
+/// (`<dir>.failed-<n>`, `<dir>.interrupted-<n>`) unless `overwrite`
+/// ([`crate::output::write_files_and_summary`]).
+pub fn write_outputs_with(
+    p: &Problem,
+    r: &RunResult,
+    dir: &Path,
+    total: Duration,
+    overwrite: bool,
+) -> Result<crate::output::Written> {
     let last = r.last();
     let marker = outcome(p, r);
     let scheme = last.transcription.scheme;
@@ -552,6 +834,7 @@ pub fn write_outputs(
         files.extend(plots(p, tr, &suffix));
     }
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
+    names.push("resume.bin".into());
     names.push("summary.json".into());
     let stages: Vec<StageOut> = r
         .stages
@@ -652,10 +935,10 @@ pub fn write_outputs(
             })
             .collect(),
         resimulation: resimulation_summary(p, r),
-        outputs: names.clone(),
+        outputs: names,
     };
-    write_files_and_summary(dir, &files, &summary)?;
-    Ok(names)
+    let binary = [("resume.bin".to_string(), resume_bytes(p, r))];
+    write_files_and_summary(dir, &files, &binary, &summary, overwrite)
 }
 
 fn sanitize(s: &str) -> String {
@@ -692,9 +975,18 @@ pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
     Ok(table)
 }
 
-/// The default output directory: `out/<problem name>`.
+/// The default output directory: `out/<file stem>-<8 hex digits>`, the digits from the FNV-1a
+/// hash of the problem file's canonical path: the same file always goes to the same folder,
+/// two files never share one (even with the same `name` or the same file name in different
+/// folders).
 pub fn default_out_dir(p: &Problem) -> PathBuf {
-    Path::new("out").join(sanitize(&p.name))
+    let path = Path::new(&p.source);
+    let canonical = fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let hash = crate::resolve::fnv1a(&[canonical.to_string_lossy().as_bytes()]);
+    let stem = path
+        .file_stem()
+        .map_or_else(|| p.name.clone(), |s| s.to_string_lossy().into_owned());
+    Path::new("out").join(format!("{}-{:08x}", sanitize(&stem), hash >> 32))
 }
 
 /// The re-simulation check of a `hilltop solve` run (first phase of the last stage, default

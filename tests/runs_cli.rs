@@ -1,0 +1,332 @@
+//! Runs that keep their results (issue 13): one run per output folder (swapped in as a whole,
+//! no stale files; a failed re-run never replaces a converged run), default folders that do not
+//! collide, exact `--resume`, and `--guess` saying where its values came from.
+
+use std::path::{Path, PathBuf};
+
+mod common;
+use common::{hilltop, root};
+
+use hilltop_problem::sto::parse_table;
+use hilltop_problem::{build_guess_sources, build_ocp, load};
+
+/// A copy of an example problem with some lines replaced, its model path made absolute.
+fn variant(dir: &Path, example: &str, edits: &[(&str, &str)], extra: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join("problems").join(example)).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{a}");
+        text = text.replace(a, b);
+    }
+    text.push_str(extra);
+    text = text.replace(
+        "file = \"models/",
+        &format!("file = \"{}/problems/models/", root().display()),
+    );
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join(example);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A folder holds exactly the files of its last run (the summary's `outputs`); a failed
+/// re-run into a folder holding a converged run goes beside it (`.failed-1`, `.failed-2`)
+/// with a console line; `--overwrite` replaces it; a folder with foreign files is refused.
+#[test]
+fn an_output_folder_holds_one_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = root().join("problems/pendulum.toml");
+    let bad = variant(
+        tmp.path(),
+        "pendulum.toml",
+        &[],
+        "\n[solver]\nmax_iter = 1\n",
+    );
+    let d = tmp.path().join("run");
+    let ds = d.to_str().unwrap();
+    let (code, _, err) = hilltop(&["solve", good.to_str().unwrap(), "-o", ds, "-q"], &root());
+    assert_eq!(code, 0, "{err}");
+    // a stale file of an earlier (say two-phase) run, and a leftover
+    std::fs::write(d.join("solution_swing.sto"), "stale").unwrap();
+    let (code, _, err) = hilltop(&["solve", good.to_str().unwrap(), "-o", ds, "-q"], &root());
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&d);
+    let mut outputs: Vec<String> = s["outputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    outputs.sort();
+    assert_eq!(listing(&d), outputs, "exactly the new run's files");
+    assert!(outputs.contains(&"resume.bin".to_string()));
+    // no temporary or old folders left beside it
+    assert_eq!(listing(tmp.path()), ["pendulum.toml", "run"]);
+
+    // a failed re-run keeps the converged run and goes beside it
+    for n in 1..=2 {
+        let (code, out, _) = hilltop(&["solve", bad.to_str().unwrap(), "-o", ds, "-q"], &root());
+        assert_eq!(code, 4);
+        let beside = tmp.path().join(format!("run.failed-{n}"));
+        assert!(
+            out.contains(&format!(
+                "  {ds} holds a converged run, kept; this run went to {} (--overwrite replaces it)",
+                beside.display()
+            )),
+            "{out}"
+        );
+        assert_eq!(summary(&beside)["success"], false);
+        assert_eq!(summary(&d)["success"], true);
+        let sto = std::fs::read_to_string(d.join("solution.sto")).unwrap();
+        assert!(sto.contains("\nhilltop_status=converged\n"));
+    }
+    // --overwrite replaces it
+    let (code, out, _) = hilltop(
+        &[
+            "solve",
+            bad.to_str().unwrap(),
+            "-o",
+            ds,
+            "-q",
+            "--overwrite",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 4);
+    assert!(!out.contains("holds a converged run"), "{out}");
+    assert_eq!(summary(&d)["success"], false);
+    assert!(!tmp.path().join("run.failed-3").exists());
+    // a failed run into a folder holding a failed run replaces it
+    let (code, _, _) = hilltop(&["solve", bad.to_str().unwrap(), "-o", ds, "-q"], &root());
+    assert_eq!(code, 4);
+    assert!(!tmp.path().join("run.failed-3").exists());
+
+    // a folder with files that are not a Hilltop run is refused before solving
+    let foreign = tmp.path().join("mine");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "keep me").unwrap();
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            good.to_str().unwrap(),
+            "-o",
+            foreign.to_str().unwrap(),
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(
+        err.lines().next().unwrap(),
+        format!(
+            "error: --out: {} is not empty and holds no Hilltop run (no summary.json); an \
+             output folder is replaced as a whole, so choose a new or empty folder",
+            foreign.display()
+        )
+    );
+    assert_eq!(listing(&foreign), ["notes.txt"]);
+}
+
+/// Two problem files with the same `name` (and file name) in different folders get different
+/// default folders; the same file always the same one.
+#[test]
+fn default_folders_do_not_collide() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = variant(&tmp.path().join("a"), "hanging_mass.toml", &[], "");
+    let b = variant(&tmp.path().join("b"), "hanging_mass.toml", &[], "");
+    for f in [&a, &b, &a] {
+        let (code, _, err) = hilltop(&["solve", f.to_str().unwrap(), "-q"], tmp.path());
+        assert_eq!(code, 0, "{err}");
+    }
+    let dirs = listing(&tmp.path().join("out"));
+    assert_eq!(dirs.len(), 2, "{dirs:?}");
+    for d in &dirs {
+        assert!(
+            d.starts_with("hanging_mass-") && d.len() == "hanging_mass-".len() + 8,
+            "{d}"
+        );
+    }
+    // the library's rule names the folders the command used
+    let da = hilltop_problem::solve::default_out_dir(&load(&a).unwrap());
+    let db = hilltop_problem::solve::default_out_dir(&load(&b).unwrap());
+    assert_ne!(da, db);
+    for d in [da, db] {
+        let name = d.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(dirs.contains(&name), "{name} in {dirs:?}");
+    }
+}
+
+/// `--resume DIR` from a converged run converges at iteration 0 or 1 with the same objective
+/// (relative 1e-10): every variable and multiplier restored exactly from resume.bin.
+#[test]
+fn resume_from_a_converged_run_converges_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    for ex in ["pendulum.toml", "hanging_mass.toml"] {
+        let f = root().join("problems").join(ex);
+        let a = tmp.path().join(format!("{ex}.a"));
+        let b = tmp.path().join(format!("{ex}.b"));
+        let (code, _, err) = hilltop(
+            &[
+                "solve",
+                f.to_str().unwrap(),
+                "-o",
+                a.to_str().unwrap(),
+                "-q",
+            ],
+            &root(),
+        );
+        assert_eq!(code, 0, "{err}");
+        let (code, out, err) = hilltop(
+            &[
+                "solve",
+                f.to_str().unwrap(),
+                "--resume",
+                a.to_str().unwrap(),
+                "-o",
+                b.to_str().unwrap(),
+                "-q",
+            ],
+            &root(),
+        );
+        assert_eq!(code, 0, "{ex}: {err}");
+        assert!(
+            out.contains(&format!(
+                "  resumed from {}: stage 1/1, every variable and multiplier as saved (run converged)",
+                a.join("resume.bin").display()
+            )),
+            "{out}"
+        );
+        let (sa, sb) = (summary(&a), summary(&b));
+        let it = sb["iterations"].as_u64().unwrap();
+        assert!(it <= 1, "{ex}: {it} iterations after resuming");
+        let (fa, fb) = (
+            sa["objective"].as_f64().unwrap(),
+            sb["objective"].as_f64().unwrap(),
+        );
+        assert!(
+            ((fa - fb) / fa).abs() <= 1e-10,
+            "{ex}: objective {fa} vs resumed {fb}"
+        );
+        println!("{ex}: resumed in {it} iterations, objective {fa:e} vs {fb:e}");
+    }
+    // a problem whose NLP differs: a clear error naming both (exit 3)
+    let a = tmp.path().join("pendulum.toml.a");
+    let other = variant(
+        tmp.path(),
+        "pendulum.toml",
+        &[("intervals = 50", "intervals = 60")],
+        "",
+    );
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            other.to_str().unwrap(),
+            "--resume",
+            a.to_str().unwrap(),
+            "-q",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(code, 3, "{err}");
+    let line = err.lines().next().unwrap();
+    assert!(
+        line.starts_with(&format!(
+            "error: {}: saved for a different NLP: stage 1/1 backward_euler N = 50 with 406 \
+             variables, 302 constraints",
+            a.join("resume.bin").display()
+        )) && line.contains("this problem's stage is backward_euler N = 60 with 486 variables")
+            && line.ends_with("resume only with the problem file that wrote it"),
+        "{line}"
+    );
+    // a folder without resume.bin
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            other.to_str().unwrap(),
+            "--resume",
+            tmp.path().to_str().unwrap(),
+            "-q",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("resume.bin: cannot read the resume file: no such file"),
+        "{err}"
+    );
+}
+
+/// `--guess` says which values came from where: from a saved pendulum solution every value
+/// but the fiber lengths, which `fibers = "equilibrium"` replaces (finding 4 is open; see
+/// `build_guess_sources`); from a partial table one column, the rest from the rules. Reference:
+/// the pendulum's 6 states and 2 controls, `[guess]` of problems/pendulum.toml.
+#[test]
+fn guesses_say_where_their_values_came_from() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = root().join("problems/pendulum.toml");
+    let a = tmp.path().join("a");
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "-o",
+            a.to_str().unwrap(),
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 0, "{err}");
+    let sto = a.join("solution.sto");
+    let p = load(&f).unwrap();
+    let ocp = build_ocp(&p);
+    let table = parse_table(&std::fs::read_to_string(&sto).unwrap(), false).unwrap();
+    let (g, src) = build_guess_sources(&p, &ocp, Some(&table)).unwrap();
+    let src = src.unwrap();
+    assert!(src.complete && src.from_rules.is_empty(), "{src:?}");
+    assert_eq!(src.equilibrium, ["muscle1_l", "muscle2_l"]);
+    // the other values are the table's, exactly
+    let saved = hilltop_problem::sto::read_trajectory(&table, &p.labels).unwrap();
+    assert_eq!(g[0].state("q"), saved.state("q"));
+    assert_eq!(g[0].control("muscle1_e"), saved.control("muscle1_e"));
+    assert_eq!(
+        hilltop_problem::describe_guess("s.sto", &src),
+        "guess: 6 of 8 variables from s.sto (a complete Hilltop solution); fiber lengths from \
+         the equilibrium rule: muscle1_l, muscle2_l"
+    );
+    let csv = tmp.path().join("q.csv");
+    std::fs::write(&csv, "time,q\n0,0\n0.3,0.2\n0.6,1\n").unwrap();
+    let (code, out, err) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "--guess",
+            csv.to_str().unwrap(),
+            "-o",
+            tmp.path().join("c").to_str().unwrap(),
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains(&format!(
+            "  guess: 1 of 8 variables from {} (q); from the problem's [guess]: q_dot, \
+             muscle1_a, muscle2_a, muscle1_e, muscle2_e; fiber lengths from the equilibrium \
+             rule: muscle1_l, muscle2_l",
+            csv.display()
+        )),
+        "{out}"
+    );
+}
