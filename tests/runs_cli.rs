@@ -330,3 +330,63 @@ fn guesses_say_where_their_values_came_from() {
         "{out}"
     );
 }
+
+/// The stage reached is restored: a two-stage hanging_mass (N = 20, then N = 50) resumed from
+/// its converged run runs only stage 2/2 (its resume.bin is stage 2's), converges at
+/// iteration <= 1 with the same objective, and counts as a complete, successful run.
+#[test]
+fn resume_restores_the_stage_reached() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = variant(
+        tmp.path(),
+        "hanging_mass.toml",
+        &[],
+        "\n[[stage]]\nintervals = 20\n\n[[stage]]\nintervals = 50\n",
+    );
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "-o",
+            a.to_str().unwrap(),
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(summary(&a)["stages"].as_array().unwrap().len(), 2);
+    let (code, out, err) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "--resume",
+            a.to_str().unwrap(),
+            "-o",
+            b.to_str().unwrap(),
+            "-q",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("stage 2/2, every variable and multiplier as saved"),
+        "{out}"
+    );
+    assert!(
+        out.contains("  stage 2/2: backward_euler N = 50: converged in"),
+        "{out}"
+    );
+    let sb = summary(&b);
+    let stages = sb["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 1);
+    assert_eq!(stages[0]["intervals"], 50);
+    assert_eq!(sb["success"], true);
+    assert!(sb["iterations"].as_u64().unwrap() <= 1);
+    let (fa, fb) = (
+        summary(&a)["objective"].as_f64().unwrap(),
+        sb["objective"].as_f64().unwrap(),
+    );
+    assert!(((fa - fb) / fa).abs() <= 1e-10, "{fa} vs {fb}");
+}
