@@ -27,8 +27,7 @@ use super::schema::{
 use super::terms::{MAX_TORQUE_COORDINATES, Reference};
 use super::{
     ConstraintSpec, GoalDetail, GoalSpec, GrfTrackItem, GuessSpec, PatternUse, PhaseSpec, Problem,
-    Stage,
-    TrackItem,
+    Stage, TrackItem,
 };
 use crate::grf::GrfReference;
 use crate::sto::{DataTable, Labels, VarRef, degree_factor, parse_table, read_trajectory};
@@ -1603,7 +1602,15 @@ fn weight_factors(
         if !(finite(v) && v >= 0.0) {
             return Err(cx.err(&kp, format!("expected a finite weight >= 0, found {v}")));
         }
-        let hits = match_scoped(cx, &kp, true, key, &chosen, chosen_kinds.as_deref(), "variable")?;
+        let hits = match_scoped(
+            cx,
+            &kp,
+            true,
+            key,
+            &chosen,
+            chosen_kinds.as_deref(),
+            "variable",
+        )?;
         let pattern = parse_scoped(key).is_ok_and(|s| is_pattern(s.text));
         for (slot, _) in &hits {
             // exact keys win over patterns
