@@ -60,8 +60,18 @@ fn solve(args: SolveArgs) -> Result<()> {
     };
     let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
     let total = t0.elapsed();
-    let files = solve::write_outputs(&p, &r, &dir, total)?;
+    let resim = solve::resimulation_summary(&p, &r);
+    let files = solve::write_outputs_with(&p, &r, &dir, total, &resim)?;
     print_summary(&p, &r, &dir, &files, total);
+    println!("  re-simulation: {}", resim.verdict_line());
+    if resim.deviates() {
+        // Exit 0 (the optimum itself converged); the verdict is a warning and `deviates` in
+        // summary.json (docs/simulate.md).
+        eprintln!(
+            "WARNING: the re-simulation of the optimal controls deviates from the solution ({}); the solution is not a trustworthy trajectory of the model: refine the mesh or use midpoint or trapezoidal (summary.json `resimulation`; thresholds in `[resimulation]`)",
+            resim.verdict_line().trim_start_matches("DEVIATES: ")
+        );
+    }
     match solve::exit_code(&p, &r) {
         crate::exit::SUCCESS => Ok(()),
         crate::exit::INTERRUPTED => Err(Failure::Interrupted(format!(

@@ -121,7 +121,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown top-level key",
             with("[solverr]\ntol = 1e-6\n"),
-            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`)",
+            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`, `resimulation`)",
         ),
         (
             "unknown phase key",
@@ -245,6 +245,21 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "NaN in a data file",
             with("[[goal]]\ntype = \"track_states\"\nfile = \"nan.csv\"\n"),
             "error: nan.csv:3:1: column `q` is NaN; expected finite numbers",
+        ),
+        (
+            "re-simulation threshold zero",
+            with("[resimulation]\nmax_coordinate_error = 0.0\n"),
+            "error: bad.toml:15:24: `resimulation.max_coordinate_error`: expected a finite threshold > 0, found 0",
+        ),
+        (
+            "re-simulation threshold NaN",
+            with("[resimulation]\nmax_fiber_length_error = nan\n"),
+            "error: bad.toml:15:26: `resimulation.max_fiber_length_error`: expected a finite threshold > 0, found NaN",
+        ),
+        (
+            "unknown re-simulation key",
+            with("[resimulation]\nmax_angle_error = 0.1\n"),
+            "error: bad.toml:15:1: `resimulation.max_angle_error`: unknown key `max_angle_error`; did you mean `max_speed_error`? (expected one of: `max_coordinate_error`, `max_speed_error`, `max_activation_error`, `max_fiber_length_error`)",
         ),
         (
             "no model",

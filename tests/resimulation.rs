@@ -8,7 +8,7 @@
 //! figures are printed (`cargo test --test resimulation -- --nocapture`).
 
 mod common;
-use common::root;
+use common::{hilltop, root};
 
 use hilltop_collocation::{Scheme, Transcription};
 use hilltop_problem::simulate::{ResimulationReport, resimulation_check, resimulation_settings};
@@ -52,7 +52,11 @@ fn pendulum_resimulation_deviation_small_and_shrinking() {
         let mut prev = f64::INFINITY;
         for n in [50, 100, 200] {
             let rep = solve_and_check(&mut p, scheme, n);
-            assert_eq!(rep.status, "success", "{scheme:?} N={n}: {}", rep.message);
+            assert_eq!(
+                rep.status, "within_thresholds",
+                "{scheme:?} N={n}: {}",
+                rep.message
+            );
             assert_eq!(rep.nodes_compared, n + 1);
             assert_eq!(rep.integrator, "radau5");
             let d = |s: &str| rep.deviation[s];
@@ -131,7 +135,12 @@ fn arm26_midpoint_resimulation_deviation_shrinks() {
             Scheme::Midpoint,
             &resimulation_settings(),
         );
-        assert_eq!(rep.status, "success", "N={n}: {}", rep.message);
+        assert!(
+            matches!(rep.status, "within_thresholds" | "deviates"),
+            "N={n}: {} {}",
+            rep.status,
+            rep.message
+        );
         let e = rep.deviation["r_elbow_flex"].max;
         let s = rep.deviation["r_shoulder_elev"].max;
         println!("arm26 midpoint N={n}: elbow max {e:.3e} rad, shoulder max {s:.3e} rad");
@@ -140,4 +149,134 @@ fn arm26_midpoint_resimulation_deviation_shrinks() {
         prev = e.max(s);
     }
     assert!(prev < 0.02, "N=100: {prev:e} rad");
+}
+
+/// The kind threshold of a state by its name (hilltop-model's naming: `<coordinate>`,
+/// `<coordinate>_dot`, `<muscle>_a`, `<muscle>_l`), written out independently of the library's
+/// index-based classification.
+fn threshold_by_name(p: &Problem, state: &str) -> f64 {
+    let t = &p.resimulation;
+    if state.ends_with("_dot") {
+        t.max_speed_error
+    } else if state.ends_with("_a") {
+        t.max_activation_error
+    } else if state.ends_with("_l") {
+        t.max_fiber_length_error
+    } else {
+        t.max_coordinate_error
+    }
+}
+
+/// The verdict (issue 13, finding 8): pendulum, backward Euler N = 50 (q off by 0.0456 rad at
+/// most, docs/simulate.md): within the default thresholds; with `max_coordinate_error = 0.01`
+/// or `max_activation_error = 1e-4` it deviates, and the states listed as beyond their
+/// thresholds are exactly those whose maximum, recomputed from the deviation table and the
+/// thresholds by name, exceeds it, furthest first.
+#[test]
+fn verdict_judges_each_state_kind_against_its_threshold() {
+    let mut p = pendulum();
+    let rep = solve_and_check(&mut p, Scheme::BackwardEuler, 50);
+    assert_eq!(rep.status, "within_thresholds", "{}", rep.message);
+    assert_eq!(rep.thresholds.max_coordinate_error, 0.05);
+    for (name, d) in &rep.deviation {
+        assert!(d.max <= threshold_by_name(&p, name), "{name}: {}", d.max);
+    }
+    let w = rep.worst.clone().unwrap();
+    assert_eq!((w.state.as_str(), w.unit), ("q", "rad"));
+    assert!((w.max - 0.0456).abs() < 5e-4, "{}", w.max);
+    assert!(
+        rep.verdict_line().starts_with("within thresholds (max 4.5"),
+        "{}",
+        rep.verdict_line()
+    );
+    assert!(rep.exceeded.is_empty());
+
+    let r = run_stages(&p, None, &RunOptions::default()).unwrap();
+    let tr = &r.last().trajectories[0];
+    for (field, value) in [("coordinate", 0.01), ("activation", 1e-4)] {
+        let mut q = p.clone();
+        match field {
+            "coordinate" => q.resimulation.max_coordinate_error = value,
+            _ => q.resimulation.max_activation_error = value,
+        }
+        let rep = resimulation_check(&q, tr, Scheme::BackwardEuler, &resimulation_settings());
+        assert_eq!(rep.status, "deviates", "{field}");
+        let mut expected: Vec<(&String, f64)> = rep
+            .deviation
+            .iter()
+            .filter(|(n, d)| d.max > threshold_by_name(&q, n))
+            .map(|(n, d)| (n, d.max / threshold_by_name(&q, n)))
+            .collect();
+        expected.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let got: Vec<&String> = rep.exceeded.iter().map(|j| &j.state).collect();
+        let want: Vec<&String> = expected.iter().map(|e| e.0).collect();
+        assert_eq!(got, want, "{field}");
+        assert!(!got.is_empty());
+        if field == "coordinate" {
+            assert_eq!(got, ["q"]);
+            assert!(
+                rep.verdict_line()
+                    .starts_with("DEVIATES: 0.046 rad at q > 0.01 (max_coordinate_error)"),
+                "{}",
+                rep.verdict_line()
+            );
+        } else {
+            assert!(got.iter().all(|s| s.ends_with("_a")), "{got:?}");
+        }
+    }
+}
+
+/// The CLI side of the verdict: a deviation is exit 0 with a `WARNING` on stderr, the verdict
+/// line on the console and `deviates` in summary.json; within the thresholds there is no
+/// warning. Set in the problem file: `[resimulation] max_coordinate_error`.
+#[test]
+fn solve_prints_the_verdict_and_warns_on_a_deviation() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("problems/pendulum.toml"))
+        .unwrap()
+        .replace(
+            "models/pendulum.toml",
+            &root()
+                .join("problems/models/pendulum.toml")
+                .display()
+                .to_string(),
+        );
+    for (extra, deviates) in [
+        ("", false),
+        ("\n[resimulation]\nmax_coordinate_error = 0.01\n", true),
+    ] {
+        std::fs::write(dir.path().join("p.toml"), format!("{text}{extra}")).unwrap();
+        let (code, out, err) = hilltop(&["solve", "p.toml", "-o", "out", "-q"], dir.path());
+        assert_eq!(code, 0, "{out}{err}");
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap(),
+        )
+        .unwrap();
+        let re = &summary["resimulation"];
+        if deviates {
+            assert!(
+                out.contains(
+                    "  re-simulation: DEVIATES: 0.046 rad at q > 0.01 (max_coordinate_error)\n"
+                ),
+                "{out}"
+            );
+            assert!(
+                err.starts_with("WARNING: the re-simulation of the optimal controls deviates"),
+                "{err}"
+            );
+            assert_eq!(re["status"], "deviates");
+            assert_eq!(re["exceeded"][0]["state"], "q");
+            assert_eq!(re["thresholds"]["max_coordinate_error"], 0.01);
+        } else {
+            assert!(
+                out.contains(
+                    "  re-simulation: within thresholds (max 4.557e-2 rad at q, threshold 0.05)\n"
+                ),
+                "{out}"
+            );
+            assert!(!err.contains("WARNING"), "{err}");
+            assert_eq!(re["status"], "within_thresholds");
+            assert_eq!(re["exceeded"].as_array().unwrap().len(), 0);
+        }
+    }
 }

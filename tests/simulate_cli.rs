@@ -169,7 +169,7 @@ fn from_solution_round_trip() {
     assert_eq!(code, 0, "{out}{err}");
     let s = json(&sol.join("summary.json"));
     let re = &s["resimulation"];
-    assert_eq!(re["status"], "success", "{re}");
+    assert_eq!(re["status"], "within_thresholds", "{re}");
     assert_eq!(re["integrator"], "radau5");
     assert_eq!(re["controls"], "zero_order_hold");
     assert_eq!(re["nodes_compared"], 51);

@@ -88,6 +88,8 @@ pub struct Problem {
     pub guess: GuessSpec,
     /// Continuation stages (at least one).
     pub stages: Vec<Stage>,
+    /// Thresholds of the re-simulation check (`[resimulation]`).
+    pub resimulation: simulate::ResimulationThresholds,
 }
 
 impl Problem {

@@ -791,6 +791,14 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         });
     }
 
+    // ---- re-simulation thresholds
+    if let Err((field, v)) = file.resimulation.validate() {
+        return Err(cx.err(
+            &key_path!["resimulation", field],
+            format!("expected a finite threshold > 0, found {v}"),
+        ));
+    }
+
     let mut chunks: Vec<&[u8]> = vec![text.as_bytes()];
     chunks.extend(cx.files.iter().map(|(_, b)| b.as_slice()));
     let hash = fnv1a(&chunks);
@@ -810,6 +818,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         constraints,
         guess,
         stages,
+        resimulation: file.resimulation,
     })
 }
 

@@ -48,6 +48,9 @@ pub struct ProblemFile {
     /// Continuation: solve these stages in order, each from the previous stage's solution.
     #[serde(default)]
     pub stage: Vec<StageSection>,
+    /// Thresholds of the re-simulation check of `hilltop solve`, per state kind.
+    #[serde(default)]
+    pub resimulation: crate::simulate::ResimulationThresholds,
 }
 
 /// `[model]`: a model file or an inline model, muscle formalism and per-muscle parameters.

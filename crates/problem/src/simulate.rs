@@ -703,11 +703,80 @@ fn deviation(
         .collect()
 }
 
+/// `[resimulation]` of a problem file: the largest deviation per state kind that the
+/// re-simulation check of `hilltop solve` accepts (maximum over the nodes of
+/// `|simulated - collocation|`). The defaults accept the backward-Euler pendulum at N = 50
+/// (0.046 rad) and reject a trajectory that the optimal controls do not reproduce.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ResimulationThresholds {
+    /// Coordinates \[rad or m\] (default 0.05).
+    pub max_coordinate_error: f64,
+    /// Coordinate speeds \[rad/s or m/s\] (default 0.5).
+    pub max_speed_error: f64,
+    /// Activations \[-\] (default 0.05).
+    pub max_activation_error: f64,
+    /// Normalized fiber lengths `L_CC / L_o` \[-\] (default 0.05).
+    pub max_fiber_length_error: f64,
+}
+
+impl Default for ResimulationThresholds {
+    fn default() -> Self {
+        ResimulationThresholds {
+            max_coordinate_error: 0.05,
+            max_speed_error: 0.5,
+            max_activation_error: 0.05,
+            max_fiber_length_error: 0.05,
+        }
+    }
+}
+
+impl ResimulationThresholds {
+    /// Checks every threshold is a finite number > 0; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), (&'static str, f64)> {
+        for (field, v) in [
+            ("max_coordinate_error", self.max_coordinate_error),
+            ("max_speed_error", self.max_speed_error),
+            ("max_activation_error", self.max_activation_error),
+            ("max_fiber_length_error", self.max_fiber_length_error),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((field, v));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One state's largest deviation judged against its kind's threshold.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Judged {
+    /// State name.
+    pub state: String,
+    /// Largest deviation over the nodes (units of the state).
+    pub max: f64,
+    /// Unit of the state (`rad`, `m`, `rad/s`, `m/s`, `-`, `L_o`).
+    pub unit: &'static str,
+    /// The threshold it is judged against.
+    pub threshold: f64,
+    /// The `[resimulation]` field of that threshold.
+    pub setting: &'static str,
+}
+
+impl Judged {
+    /// `max / threshold`: above 1 the state deviates.
+    pub fn ratio(&self) -> f64 {
+        self.max / self.threshold
+    }
+}
+
 /// The `resimulation` object of `hilltop solve`'s summary.json.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ResimulationReport {
-    /// `success` (integrated to the end), `failed` (the integration stopped early; deviations
-    /// cover the times reached), `error` (could not start: see `message`) or `skipped`.
+    /// The verdict: `within_thresholds` (integrated to the end, every state within its
+    /// `[resimulation]` threshold), `deviates` (integrated to the end, some state beyond its
+    /// threshold: see `exceeded`), `failed` (the integration stopped early; deviations cover
+    /// the times reached), `error` (could not start: see `message`) or `skipped`.
     pub status: &'static str,
     /// Diagnosis (empty on success).
     pub message: String,
@@ -734,6 +803,12 @@ pub struct ResimulationReport {
     pub deviation: BTreeMap<String, Deviation>,
     /// Largest maximum deviation over the coordinates (rad or m).
     pub max_coordinate_deviation: f64,
+    /// The thresholds used (`[resimulation]`).
+    pub thresholds: ResimulationThresholds,
+    /// The state closest to (or furthest beyond) its threshold, by `max / threshold`.
+    pub worst: Option<Judged>,
+    /// Every state beyond its threshold, furthest first.
+    pub exceeded: Vec<Judged>,
     /// Wall time \[s\].
     pub wall_s: f64,
 }
@@ -763,9 +838,112 @@ impl ResimulationReport {
             stats: None,
             deviation: BTreeMap::new(),
             max_coordinate_deviation: f64::NAN,
+            thresholds: ResimulationThresholds::default(),
+            worst: None,
+            exceeded: Vec::new(),
             wall_s: 0.0,
         }
     }
+
+    /// Whether the verdict is `deviates`.
+    pub fn deviates(&self) -> bool {
+        self.status == "deviates"
+    }
+
+    /// The console line of the verdict, e.g. `within thresholds (max 0.0030 rad at
+    /// r_elbow_flex, threshold 0.05)` or `DEVIATES: 4.03 rad at r_elbow_flex > 0.05
+    /// (max_coordinate_error); 2 more states beyond their thresholds`.
+    pub fn verdict_line(&self) -> String {
+        match self.status {
+            "within_thresholds" => match &self.worst {
+                Some(w) => format!(
+                    "within thresholds (max {:.3e} {} at {}, threshold {})",
+                    w.max, w.unit, w.state, w.threshold
+                ),
+                None => "within thresholds".into(),
+            },
+            "deviates" => {
+                let w = &self.exceeded[0];
+                let more = match self.exceeded.len() - 1 {
+                    0 => String::new(),
+                    1 => "; 1 more state beyond its threshold".into(),
+                    k => format!("; {k} more states beyond their thresholds"),
+                };
+                format!(
+                    "DEVIATES: {:.3} {} at {} > {} ({}){more}",
+                    w.max, w.unit, w.state, w.threshold, w.setting
+                )
+            }
+            "failed" => format!(
+                "FAILED: the integration stopped at t = {} s: {}",
+                self.t_reached, self.message
+            ),
+            "error" => format!("ERROR: {}", self.message),
+            _ => format!("skipped ({})", self.message),
+        }
+    }
+}
+
+/// Judges every state's largest deviation against its kind's threshold: the worst state by
+/// `max / threshold` and those beyond it, furthest first.
+fn judge(
+    model: &MusculoskeletalModel,
+    dev: &BTreeMap<String, Deviation>,
+    th: &ResimulationThresholds,
+) -> (Option<Judged>, Vec<Judged>) {
+    let names = model.state_names();
+    let mut all: Vec<Judged> = Vec::new();
+    let mut push = |i: usize, unit: &'static str, threshold: f64, setting: &'static str| {
+        if let Some(d) = dev.get(&names[i]) {
+            all.push(Judged {
+                state: names[i].clone(),
+                max: d.max,
+                unit,
+                threshold,
+                setting,
+            });
+        }
+    };
+    for (k, c) in model.body().coordinates().iter().enumerate() {
+        let (u, v) = if c.rotational {
+            ("rad", "rad/s")
+        } else {
+            ("m", "m/s")
+        };
+        push(
+            model.q_index(k),
+            u,
+            th.max_coordinate_error,
+            "max_coordinate_error",
+        );
+        push(model.qd_index(k), v, th.max_speed_error, "max_speed_error");
+    }
+    for m in 0..model.n_muscles() {
+        push(
+            model.activation_index(m),
+            "-",
+            th.max_activation_error,
+            "max_activation_error",
+        );
+        push(
+            model.fiber_index(m),
+            "L_o",
+            th.max_fiber_length_error,
+            "max_fiber_length_error",
+        );
+    }
+    // NaN deviations (a diverged integration) count as beyond every threshold.
+    let key = |j: &Judged| {
+        if j.ratio().is_nan() {
+            f64::INFINITY
+        } else {
+            j.ratio()
+        }
+    };
+    all.sort_by(|a, b| key(b).total_cmp(&key(a)));
+    let worst = all.first().cloned();
+    let exceeded = all.into_iter().filter(|j| key(j) > 1.0).collect();
+    (worst, exceeded)
 }
 
 /// The default settings of the re-simulation check: Radau5 with rtol = atol = 1e-8.
@@ -787,6 +965,7 @@ pub fn resimulation_check(
     settings: &IntegratorSettings,
 ) -> ResimulationReport {
     let mut rep = ResimulationReport::new(&tr.phase, scheme, settings);
+    rep.thresholds = p.resimulation;
     let start = Instant::now();
     let outcome = (|| -> Result<_, String> {
         let model = model_of(p)?;
@@ -798,21 +977,31 @@ pub fn resimulation_check(
         let qmax = (0..model.nq())
             .map(|k| r.max[model.q_index(k)])
             .fold(0.0, f64::max);
-        Ok((r, dev, qmax))
+        let judged = judge(&model, &dev, &p.resimulation);
+        Ok((r, dev, qmax, judged))
     })();
     rep.wall_s = start.elapsed().as_secs_f64();
     match outcome {
-        Ok((r, dev, qmax)) => {
+        Ok((r, dev, qmax, (worst, exceeded))) => {
             rep.deviation = dev;
+            rep.worst = worst;
+            rep.exceeded = exceeded;
             rep.max_coordinate_deviation = qmax;
             rep.nodes_compared = r.result.states.len();
             rep.t_reached = r.result.t_final;
             rep.stats = Some(r.result.stats.into());
-            if r.result.status.is_success() {
-                rep.status = "success";
-            } else {
+            if !r.result.status.is_success() {
                 rep.status = "failed";
                 rep.message = r.result.status.to_string();
+            } else if rep.exceeded.is_empty() {
+                rep.status = "within_thresholds";
+            } else {
+                rep.status = "deviates";
+                rep.message = format!(
+                    "{} of {} states beyond their [resimulation] thresholds",
+                    rep.exceeded.len(),
+                    rep.deviation.len()
+                );
             }
         }
         Err(m) => {

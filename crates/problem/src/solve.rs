@@ -445,7 +445,7 @@ struct Summary<'a> {
     stages: Vec<StageOut>,
     most_violated: Vec<ViolOut>,
     /// Re-simulation check of the optimal controls (`crate::simulate`).
-    resimulation: crate::simulate::ResimulationReport,
+    resimulation: &'a crate::simulate::ResimulationReport,
     outputs: Vec<String>,
 }
 
@@ -495,12 +495,25 @@ pub fn exit_code(p: &Problem, r: &RunResult) -> u8 {
 
 /// Writes into `dir` (atomically, file by file): `solution.sto` (and `solution_<phase>.sto` for
 /// further phases), `solution.csv` (and per phase), `summary.json`, and the SVG plots
-/// `coordinates.svg`, `activations.svg`, `muscle_forces.svg`. Returns the file names.
+/// `coordinates.svg`, `activations.svg`, `muscle_forces.svg`. Returns the file names. The
+/// summary's re-simulation check is computed here ([`resimulation_summary`]); callers that
+/// also print it compute it once and use [`write_outputs_with`].
 pub fn write_outputs(
     p: &Problem,
     r: &RunResult,
     dir: &Path,
     total: Duration,
+) -> Result<Vec<String>> {
+    write_outputs_with(p, r, dir, total, &resimulation_summary(p, r))
+}
+
+/// [`write_outputs`] with the re-simulation report given.
+pub fn write_outputs_with(
+    p: &Problem,
+    r: &RunResult,
+    dir: &Path,
+    total: Duration,
+    resimulation: &crate::simulate::ResimulationReport,
 ) -> Result<Vec<String>> {
     fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
@@ -624,7 +637,7 @@ pub fn write_outputs(
                 violation: v.violation,
             })
             .collect(),
-        resimulation: resimulation_summary(p, r),
+        resimulation,
         outputs: names.clone(),
     };
     write_files_and_summary(dir, &files, &summary)?;
@@ -671,14 +684,16 @@ pub fn default_out_dir(p: &Problem) -> PathBuf {
 }
 
 /// The re-simulation check of a `hilltop solve` run (first phase of the last stage, default
-/// settings); skipped when the run was interrupted.
-fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::ResimulationReport {
+/// integrator settings, the problem's `[resimulation]` thresholds); skipped when the run was
+/// interrupted.
+pub fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::ResimulationReport {
     let last = r.last();
     let settings = crate::simulate::resimulation_settings();
     let Some(tr) = last.trajectories.first() else {
         let mut rep =
             crate::simulate::ResimulationReport::new("", last.transcription.scheme, &settings);
         rep.message = "no trajectory".into();
+        rep.thresholds = p.resimulation;
         return rep;
     };
     if r.interrupted {
@@ -688,6 +703,7 @@ fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::Resimula
             &settings,
         );
         rep.message = "the solve was interrupted".into();
+        rep.thresholds = p.resimulation;
         return rep;
     }
     crate::simulate::resimulation_check(p, tr, last.transcription.scheme, &settings)
