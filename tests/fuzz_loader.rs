@@ -3,6 +3,11 @@
 //! numbers replaced by edge values). Every input must load or give a diagnostic; a panic fails
 //! the test. This is the same function the cargo-fuzz target `fuzz/fuzz_targets/load_problem.rs`
 //! drives (`hilltop_problem::fuzz_one`), so it runs on stable in `cargo test`.
+//!
+//! A long run: `HILLTOP_FUZZ_SECONDS=600 nice -n 19 cargo test -j 1 --test fuzz_loader
+//! long_fuzz_run -- --nocapture` mutates every example problem in `problems/` for that many
+//! seconds (fresh random seeds per batch of 200 cases) and prints the cases run; any panic
+//! fails with the shrunk input. Without the variable that test returns at once.
 
 use std::path::{Path, PathBuf};
 
@@ -73,6 +78,11 @@ const FRAGMENTS: &[&str] = &[
     "\"*_e\" = 0.5\n",
     "type = \"file\"\nfile = \"models/pendulum.toml\"\n",
     "max_iter = 0\n",
+    "[resimulation]\n",
+    "max_coordinate_error = 0\n",
+    "max_speed_error = nan\n",
+    "max_fiber_length_error = -1\n",
+    "max_activation_error = 1e-300\n",
     "\u{00e9}",
     "\0",
 ];
@@ -189,4 +199,65 @@ fn unmutated_examples_load() {
     for t in examples() {
         assert!(hilltop_problem::fuzz_one(t.as_bytes(), &problems()));
     }
+}
+
+/// The long fuzz run of the module doc: every example problem, mutated, for
+/// `HILLTOP_FUZZ_SECONDS` seconds (unset: returns at once).
+#[test]
+fn long_fuzz_run() {
+    use proptest::test_runner::{Config, TestRunner};
+    let Some(secs) = std::env::var("HILLTOP_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    else {
+        return;
+    };
+    let mut seeds: Vec<String> = std::fs::read_dir(problems())
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter_map(|p| std::fs::read_to_string(p).ok())
+        .filter(|t| hilltop_problem::fuzz_one(t.as_bytes(), &problems()))
+        .collect();
+    seeds.sort();
+    let n_seeds = seeds.len();
+    assert!(n_seeds >= 2, "expected the example problems in problems/");
+    let start = std::time::Instant::now();
+    let (mut cases, mut loaded, mut batches) = (0u64, 0u64, 0u64);
+    let loaded_count = std::cell::Cell::new(0u64);
+    while start.elapsed().as_secs_f64() < secs {
+        let mut runner = TestRunner::new(Config {
+            cases: 200,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let strategy = (
+            0..n_seeds,
+            proptest::collection::vec(op(), 1..8),
+            proptest::collection::vec(any::<u8>(), 0..200),
+            0u8..8,
+        );
+        // One case in eight is random bytes, the rest mutated examples.
+        let result = runner.run(&strategy, |(which, ops, bytes, kind)| {
+            let data = if kind == 0 {
+                bytes
+            } else {
+                apply(&seeds[which], &ops)
+            };
+            if hilltop_problem::fuzz_one(&data, &problems()) {
+                loaded_count.set(loaded_count.get() + 1);
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("the loader panicked after {cases} cases: {e}");
+        }
+        cases += 200;
+        batches += 1;
+        loaded = loaded_count.get();
+    }
+    println!(
+        "long_fuzz_run: {cases} cases in {batches} batches over {:.0} s ({n_seeds} seed problems), {loaded} loaded, 0 panics",
+        start.elapsed().as_secs_f64()
+    );
 }
