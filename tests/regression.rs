@@ -135,16 +135,13 @@ fn warm_start_from_a_previous_solution_converges_faster() {
             "{name}: {:?}",
             w.status
         );
-        println!(
-            "{name}: cold {} iterations, warm {} iterations",
-            c.stats.iterations, w.stats.iterations
-        );
-        assert!(
-            w.stats.iterations < c.stats.iterations,
-            "{name}: warm {} vs cold {} iterations",
-            w.stats.iterations,
-            c.stats.iterations
-        );
+        // all stages (arm26_reach runs backward Euler, then midpoint)
+        let total = |r: &hilltop_problem::solve::RunResult| -> usize {
+            r.stages.iter().map(|s| s.stats.iterations).sum()
+        };
+        let (ci, wi) = (total(&cold), total(&warm));
+        println!("{name}: cold {ci} iterations, warm {wi} iterations");
+        assert!(ci > wi, "{name}: warm {wi} vs cold {ci} iterations");
         let rel = (w.objective - c.objective).abs() / c.objective;
         assert!(
             rel < 1e-5,

@@ -117,38 +117,61 @@ fn resimulation_problems_are_a_status() {
     assert!(rep.message.contains("no state `q`"), "{}", rep.message);
 }
 
-/// arm26_reach with midpoint at N = 25, 50, 100: the largest coordinate deviation (the elbow)
-/// shrinks by more than 3x per doubling (second order: 0.20, 0.042, 0.010 rad measured) and is
-/// below 0.02 rad at N = 100. Backward Euler is first order and open-loop re-simulation of the arm
-/// amplifies its error (0.33 rad at N = 200, measured), so the arm is checked with midpoint.
+/// arm26_reach (issue 13, finding 8): the file's optimum (backward Euler, then midpoint at
+/// N = 50) starts at the resting activation 0.05 and re-simulates within the default thresholds;
+/// its midpoint stage at N = 25, 50, 100 (each from the backward-Euler N = 50 optimum) shows the
+/// largest coordinate deviation shrinking by more than 3x per doubling (second order; measured
+/// 0.053, 0.016, 0.0048 rad at the elbow), while the backward-Euler optimum alone deviates
+/// beyond the threshold (0.25 rad: open-loop, the arm amplifies its O(h) error).
 #[test]
-fn arm26_midpoint_resimulation_deviation_shrinks() {
+fn arm26_reach_resimulates_within_thresholds() {
     let mut p = load(&root().join("problems/arm26_reach.toml")).unwrap();
+    assert_eq!(p.stages.len(), 2);
+    assert_eq!(p.stages[1].transcription.scheme, Scheme::Midpoint);
     let mut prev = f64::INFINITY;
     for n in [25, 50, 100] {
-        p.stages[0].transcription = Transcription::new(Scheme::Midpoint, n);
+        p.stages[1].transcription = Transcription::new(Scheme::Midpoint, n);
         let r = run_stages(&p, None, &RunOptions::default()).unwrap();
         assert!(r.success(&p), "N={n}: {:?}", r.last().status);
-        let rep = resimulation_check(
-            &p,
-            &r.last().trajectories[0],
-            Scheme::Midpoint,
-            &resimulation_settings(),
-        );
-        assert!(
-            matches!(rep.status, "within_thresholds" | "deviates"),
-            "N={n}: {} {}",
-            rep.status,
-            rep.message
-        );
+        let tr = &r.last().trajectories[0];
+        for name in &tr.state_names {
+            if name.ends_with("_a") {
+                let i = tr.state_names.iter().position(|s| s == name).unwrap();
+                assert!((tr.states[0][i] - 0.05).abs() < 1e-9, "{name} at t = 0");
+            }
+        }
+        let rep = resimulation_check(&p, tr, Scheme::Midpoint, &resimulation_settings());
         let e = rep.deviation["r_elbow_flex"].max;
         let s = rep.deviation["r_shoulder_elev"].max;
-        println!("arm26 midpoint N={n}: elbow max {e:.3e} rad, shoulder max {s:.3e} rad");
+        println!(
+            "arm26 midpoint N={n}: {} elbow max {e:.3e} rad, shoulder max {s:.3e} rad",
+            rep.status
+        );
         assert_eq!(rep.max_coordinate_deviation, e.max(s));
         assert!(e.max(s) < prev / 3.0, "N={n}: {e:e} after {prev:e}");
         prev = e.max(s);
+        if n >= 50 {
+            assert_eq!(
+                rep.status,
+                "within_thresholds",
+                "N={n}: {}",
+                rep.verdict_line()
+            );
+        }
+        // the backward-Euler stage's optimum deviates
+        if n == 50 {
+            let be = &r.stages[0];
+            let rep = resimulation_check(
+                &p,
+                &be.trajectories[0],
+                Scheme::BackwardEuler,
+                &resimulation_settings(),
+            );
+            println!("arm26 backward Euler N=50: {}", rep.verdict_line());
+            assert_eq!(rep.status, "deviates");
+        }
     }
-    assert!(prev < 0.02, "N=100: {prev:e} rad");
+    assert!(prev < 0.01, "N=100: {prev:e} rad");
 }
 
 /// The kind threshold of a state by its name (hilltop-model's naming: `<coordinate>`,
