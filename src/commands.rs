@@ -208,6 +208,12 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         dt: args.dt,
     };
     let run = simulate::run(&p, &opts)?;
+    if let Some(status) = run.unconverged_source() {
+        eprintln!(
+            "WARNING: the source solution {} is marked `{status}`, not `converged`: its controls are the solver's last iterate, not an optimum",
+            run.controls_file
+        );
+    }
     let dir = args.out.clone().unwrap_or_else(|| {
         let mut d = solve::default_out_dir(&p).into_os_string();
         d.push("_simulation");
@@ -263,6 +269,17 @@ fn fit(
     synthesize: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
     if let Some(dir) = synthesize {
+        // Bad input is exit 3 as in the other commands: the argument must name a directory.
+        if let Some(f) = dir.ancestors().find(|a| a.exists()).filter(|a| !a.is_dir()) {
+            return Err(Failure::Input(Box::new(hilltop_problem::Diagnostic::file(
+                "--synthesize",
+                format!(
+                    "`{}` is not a directory; expected a directory (created if missing) for the synthetic trials",
+                    f.display()
+                ),
+            )))
+            .into());
+        }
         let files = hilltop_fit::synth::write(dir)?;
         println!(
             "hilltop fit --synthesize: wrote {} files to {}",
@@ -282,6 +299,9 @@ fn fit(
     let files = hilltop_fit::report::write(&p, &r, &dir)?;
     if !quiet {
         print!("{}", hilltop_fit::report::text(&p, &r));
+    }
+    for w in r.warnings.iter().filter(|w| w.kind == "poor_fit") {
+        eprintln!("WARNING: {}", w.message);
     }
     println!("wrote {} files to {}", files.len(), dir.display());
     if r.success {

@@ -96,3 +96,122 @@ fn identical_muscles_give_a_near_singular_warning_with_its_direction() {
     assert!(r.params.iter().all(|q| q.se.is_none()), "{:?}", r.params);
     assert!(r.covariance_note.is_some());
 }
+
+/// R^2 recomputed from a trial's measured and model torques (the definition,
+/// `1 - SS_res / SS_tot`), independent of the library's.
+fn r2_of(t: &fit::TrialResult) -> f64 {
+    let mean = t.measured.iter().sum::<f64>() / t.measured.len() as f64;
+    let res: f64 = t
+        .measured
+        .iter()
+        .zip(&t.model)
+        .map(|(m, y)| (m - y).powi(2))
+        .sum();
+    let tot: f64 = t.measured.iter().map(|m| (m - mean).powi(2)).sum();
+    1.0 - res / tot
+}
+
+/// Issue 13, item 9: with F_o held at a tenth of the generating 4000 N the model cannot
+/// reproduce the synthetic torques: every trial whose recomputed R^2 is below 0.5 gets a
+/// `poor_fit` warning naming it (and no other trial does), printed in the report.
+#[test]
+fn poor_per_trial_r2_is_flagged_by_name() {
+    let mut p = fit::load(Path::new("problems/fit_synthetic.toml")).unwrap();
+    let j = p.params.iter().position(|d| d.name == "f_max").unwrap();
+    p.params[j].start = 400.0;
+    p.params[j].bounds = hilltop_collocation::Bounds::fixed(400.0);
+    let r = fit::fit(&p).unwrap();
+    let poor: Vec<&str> = r
+        .trials
+        .iter()
+        .chain(&r.predictions)
+        .filter(|t| r2_of(t) < 0.5)
+        .map(|t| t.name.as_str())
+        .collect();
+    assert!(!poor.is_empty());
+    let flagged: Vec<&str> = r
+        .warnings
+        .iter()
+        .filter(|w| w.kind == "poor_fit")
+        .map(|w| {
+            let name = w.message.split('`').nth(1).unwrap();
+            assert!(
+                (w.value
+                    - r2_of(
+                        r.trials
+                            .iter()
+                            .chain(&r.predictions)
+                            .find(|t| t.name == name)
+                            .unwrap()
+                    ))
+                .abs()
+                    < 1e-9
+            );
+            name
+        })
+        .collect();
+    assert_eq!(flagged, poor);
+    let text = fit::report::text(&p, &r);
+    assert!(
+        text.contains(&format!(
+            "warning [poor_fit]: fitted trial `{}`: R^2 = ",
+            poor[0]
+        )),
+        "{text}"
+    );
+    // the good fit has none
+    let good = fit::fit(&fit::load(Path::new("problems/fit_synthetic.toml")).unwrap()).unwrap();
+    assert!(good.trials.iter().all(|t| r2_of(t) >= 0.5));
+    assert!(!good.warnings.iter().any(|w| w.kind == "poor_fit"));
+}
+
+/// Issue 13, item 9: an iterate that never converged (max_iter = 1) gets `not_converged` and no
+/// `on_bound` hint, even for a parameter that sits on its bound; no covariance note
+/// blames a free excitation when the trials have none.
+#[test]
+fn unconverged_fit_has_no_on_bound_hint() {
+    let mut p = fit::load(Path::new("problems/fit_synthetic.toml")).unwrap();
+    p.settings.max_iter = 1;
+    let j = p.params.iter().position(|d| d.name == "f_max").unwrap();
+    // F_o capped at half the generating 4000 N: the data push it onto the cap at once
+    p.params[j].bounds.upper = 2000.0;
+    p.params[j].start = 2000.0;
+    let r = fit::fit(&p).unwrap();
+    assert!(!r.success);
+    // the iterate has a parameter on its bound (the case the hint used to fire on)
+    assert!(r.params.iter().any(|q| q.on_bound), "{:?}", r.params);
+    assert!(r.warnings.iter().any(|w| w.kind == "not_converged"));
+    assert!(
+        !r.warnings.iter().any(|w| w.kind == "on_bound"),
+        "{:?}",
+        r.warnings
+    );
+    if let Some(n) = &r.covariance_note {
+        assert!(!n.contains("free excitation"), "{n}");
+    }
+}
+
+/// Issue 13, item 9: `fit --synthesize` into a path that is a file (or below one) is bad input,
+/// exit 3 naming the argument, as in the other commands.
+#[test]
+fn synthesize_into_a_file_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("plain");
+    std::fs::write(&f, "x").unwrap();
+    for target in [f.clone(), f.join("sub")] {
+        let st = assert_cmd::Command::cargo_bin("hilltop")
+            .unwrap()
+            .args(["fit", "--synthesize"])
+            .arg(&target)
+            .output()
+            .unwrap();
+        assert_eq!(st.status.code(), Some(3));
+        assert_eq!(
+            String::from_utf8_lossy(&st.stderr),
+            format!(
+                "error: --synthesize: `{}` is not a directory; expected a directory (created if missing) for the synthetic trials\n",
+                f.display()
+            )
+        );
+    }
+}

@@ -344,3 +344,55 @@ fn non_positive_tolerances_are_refused_on_the_command_line() {
         );
     }
 }
+
+/// Issue 13, item 9: `simulate --from-solution` warns when the solution it reads is not
+/// converged (its `hilltop_status` header, here `failed` after one SQP iteration) and records
+/// the status in summary.json; from a converged solution there is no warning.
+#[test]
+fn from_unconverged_solution_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let problem = pendulum_variant(dir.path(), "backward_euler");
+    let text = std::fs::read_to_string(&problem).unwrap();
+    let failed = dir.path().join("failed.toml");
+    std::fs::write(&failed, format!("{text}\n[solver]\nmax_iter = 1\n")).unwrap();
+    for (file, status) in [(&failed, "failed"), (&problem, "converged")] {
+        let sol = dir.path().join(format!("sol_{status}"));
+        let (code, out, err) = hilltop(
+            &[
+                "solve",
+                file.to_str().unwrap(),
+                "-q",
+                "-o",
+                sol.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, if status == "failed" { 4 } else { 0 }, "{out}{err}");
+        let sim = dir.path().join(format!("sim_{status}"));
+        let (code, out, err) = hilltop(
+            &[
+                "simulate",
+                problem.to_str().unwrap(),
+                "--from-solution",
+                sol.to_str().unwrap(),
+                "-o",
+                sim.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        // the iterate after one SQP iteration is not even consistent: its simulation stops at
+        // t = 0 (exit 4, outputs written), which is why the warning matters
+        assert_eq!(code, if status == "failed" { 4 } else { 0 }, "{out}{err}");
+        let s = json(&sim.join("summary.json"));
+        assert_eq!(s["source_status"], status);
+        let warning = format!(
+            "WARNING: the source solution {} is marked `failed`, not `converged`: its controls are the solver's last iterate, not an optimum\n",
+            sol.join("solution.sto").display()
+        );
+        if status == "failed" {
+            assert!(err.starts_with(&warning), "{err}");
+        } else {
+            assert!(!err.contains("WARNING"), "{err}");
+        }
+    }
+}

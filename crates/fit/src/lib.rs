@@ -86,7 +86,8 @@ pub struct TrialResult {
 /// An identifiability warning.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Warning {
-    /// `near_singular`, `high_correlation`, `on_bound` or `not_converged`.
+    /// `near_singular`, `high_correlation`, `on_bound`, `not_converged` or `poor_fit` (a
+    /// trial's R^2 below [`POOR_R2`]).
     pub kind: &'static str,
     /// Human-readable text.
     pub message: String,
@@ -311,6 +312,38 @@ fn trial_results(
         .collect()
 }
 
+/// Per-trial R^2 below which `fit` warns (`poor_fit`): the model explains less than half of the
+/// trial's torque variance (below 0: worse than the trial's mean torque).
+pub const POOR_R2: f64 = 0.5;
+
+/// A `poor_fit` warning naming each trial whose R^2 is below [`POOR_R2`].
+fn poor_fit_warnings<'a>(trials: impl Iterator<Item = &'a TrialResult>) -> Vec<Warning> {
+    trials
+        .filter(|t| t.r2 < POOR_R2)
+        .map(|t| Warning {
+            kind: "poor_fit",
+            message: format!(
+                "{} trial `{}`: R^2 = {:.4} < {POOR_R2}{}",
+                if t.role == Role::Fit {
+                    "fitted"
+                } else {
+                    "predicted"
+                },
+                t.name,
+                t.r2,
+                if t.r2 < 0.0 {
+                    ": the model is worse than the trial's mean torque"
+                } else {
+                    ": the model explains less than half of the torque variance"
+                }
+            ),
+            parameters: Vec::new(),
+            direction: None,
+            value: t.r2,
+        })
+        .collect()
+}
+
 /// RMS and R^2 of a trial.
 pub fn goodness(t: &TrialMesh, model_tau: Vec<f64>, role: Role) -> TrialResult {
     let n = t.torque.len() as f64;
@@ -456,8 +489,9 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
             value: f64::NAN,
         });
     }
+    // An iterate that never converged says nothing about where the data put a parameter.
     for (j, d) in p.params.iter().enumerate() {
-        if on_bound[j] {
+        if success && on_bound[j] {
             warnings.push(Warning {
                 kind: "on_bound",
                 message: format!(
@@ -477,7 +511,19 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
     let mut z = 0.0;
     if nfree > 0 {
         match stats::reduced_hessian(&mut run.nlp, &run.sol.x, &free, nfit) {
-            Err(e) => covariance_note = Some(e),
+            Err(e) => {
+                // the hint only where some trial has a free excitation
+                let hint = if p
+                    .trials
+                    .iter()
+                    .any(|t| matches!(t.excitation, Excitation::Free { .. }))
+                {
+                    " (free excitation without effort penalty?)"
+                } else {
+                    ""
+                };
+                covariance_note = Some(format!("{e}{hint}"));
+            }
             Ok(s) => {
                 // relative units: S_rel = D S D with D = |p| (or the bound range near zero)
                 let scale: Vec<f64> = free_idx
@@ -657,6 +703,7 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
         }
         trial_results(&p.model, &values, &p.predict, &r.sol, Role::Predict)
     };
+    warnings.extend(poor_fit_warnings(trials.iter().chain(&predictions)));
     Ok(FitResult {
         name: p.name.clone(),
         status: format!("{:?}", run.sol.status),

@@ -238,7 +238,7 @@ pub fn reduced_hessian(
         let lu = Lu::new(nk, kk, 1e-13).ok_or_else(|| {
             format!(
                 "the KKT block of trial {} is singular: its states are not determined by the \
-                 parameters (free excitation without effort penalty?)",
+                 parameters",
                 ph + 1
             )
         })?;

@@ -477,6 +477,19 @@ pub struct SimulateRun {
     pub t_end: f64,
     /// Wall time of the integration.
     pub wall: WallTime,
+    /// For `--from-solution`: the solution's `hilltop_status` header (`converged`, `failed`,
+    /// `interrupted`; `None` when absent or for a controls table).
+    pub source_status: Option<String>,
+}
+
+impl SimulateRun {
+    /// The source solution's status when it is not `converged` (the CLI warns: its controls
+    /// are not an optimum).
+    pub fn unconverged_source(&self) -> Option<&str> {
+        self.source_status
+            .as_deref()
+            .filter(|s| !s.eq_ignore_ascii_case("converged"))
+    }
 }
 
 /// Runs a simulation of `p`'s model (see the module docs). `Err` for bad input (exit 3);
@@ -487,6 +500,7 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
     settings
         .validate()
         .map_err(|e| input("command line", format!("integrator settings: {e}")))?;
+    let mut source_status = None;
     let (signal, interpolation, controls_file, columns, t_range, x0, sources, reference) =
         match &opts.controls {
             ControlSource::Table(path) => {
@@ -553,6 +567,7 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
                         ),
                     )
                 })?;
+                source_status = table.header_value("hilltop_status").map(str::to_string);
                 let scheme = match table.header_value("hilltop_scheme") {
                     Some("midpoint") => Scheme::Midpoint,
                     Some("trapezoidal") => Scheme::Trapezoidal,
@@ -626,6 +641,7 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
         reference,
         t_end,
         wall: start.elapsed(),
+        source_status,
     })
 }
 
@@ -1044,6 +1060,9 @@ struct SimSummary<'a> {
     wall_s: f64,
     initial_state: Vec<InitialOut>,
     deviation_from_solution: Option<BTreeMap<String, Deviation>>,
+    /// `--from-solution`: the solution's status (`converged`, `failed`, `interrupted`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    source_status: Option<&'a str>,
     outputs: Vec<String>,
 }
 
@@ -1277,6 +1296,7 @@ pub fn write_outputs(p: &Problem, run: &SimulateRun, dir: &Path) -> Result<Vec<S
             })
             .collect(),
         deviation_from_solution,
+        source_status: run.source_status.as_deref(),
         outputs: names.clone(),
     };
     write_files_and_summary(dir, &files, &summary)?;
