@@ -174,6 +174,14 @@ fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total
             );
         }
     }
+    for ph in solve::phase_times(p, r) {
+        if let Some((lo, hi)) = ph.bounds {
+            println!(
+                "  phase {}: final time {:.6} s (free duration in [{lo}, {hi}] s)",
+                ph.name, ph.final_time
+            );
+        }
+    }
     let s = &last.stats;
     println!(
         "  time: evaluation {:.3} s, QP {:.3} s, other {:.3} s",

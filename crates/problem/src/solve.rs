@@ -444,9 +444,53 @@ struct Summary<'a> {
     settings: &'a SqpSettings,
     stages: Vec<StageOut>,
     most_violated: Vec<ViolOut>,
+    /// Per phase: name, duration and final time (free durations are decision variables).
+    phases: Vec<PhaseTime>,
     /// Re-simulation check of the optimal controls (`crate::simulate`).
     resimulation: &'a crate::simulate::ResimulationReport,
     outputs: Vec<String>,
+}
+
+/// One phase's timing in a solution (console and summary.json `phases`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PhaseTime {
+    /// Phase name.
+    pub name: String,
+    /// Whether the duration was free (optimized within its bounds).
+    pub free_duration: bool,
+    /// The bounds of a free duration \[s\].
+    #[serde(skip)]
+    pub bounds: Option<(f64, f64)>,
+    /// Duration of the solution \[s\].
+    pub duration: f64,
+    /// Time of the phase's last node \[s\].
+    pub final_time: f64,
+}
+
+/// Every phase's timing in the last stage's solution.
+pub fn phase_times(p: &Problem, r: &RunResult) -> Vec<PhaseTime> {
+    r.last()
+        .trajectories
+        .iter()
+        .zip(&p.phases)
+        .map(|(tr, ph)| {
+            let t0 = tr.time.first().copied().unwrap_or(f64::NAN);
+            let t1 = tr.time.last().copied().unwrap_or(f64::NAN);
+            let bounds = match ph.duration {
+                hilltop_collocation::Duration::Free { bounds, .. } => {
+                    Some((bounds.lower, bounds.upper))
+                }
+                _ => None,
+            };
+            PhaseTime {
+                name: ph.name.clone(),
+                free_duration: bounds.is_some(),
+                bounds,
+                duration: t1 - t0,
+                final_time: t1,
+            }
+        })
+        .collect()
 }
 
 #[derive(Serialize)]
@@ -637,6 +681,7 @@ pub fn write_outputs_with(
                 violation: v.violation,
             })
             .collect(),
+        phases: phase_times(p, r),
         resimulation,
         outputs: names.clone(),
     };
