@@ -91,7 +91,8 @@ fn solve(args: SolveArgs) -> Result<()> {
     };
     let r = solve::run_stages(&p, guess.as_ref(), &opts)?;
     let total = t0.elapsed();
-    let mut w = solve::write_outputs_with(&p, &r, &dir, total, args.overwrite)?;
+    let resim = solve::resimulation_summary(&p, &r);
+    let mut w = solve::write_outputs_with(&p, &r, &dir, total, args.overwrite, &resim)?;
     if args.animate {
         let tr = r.last().trajectories.first();
         let scene = tr
@@ -103,6 +104,15 @@ fn solve(args: SolveArgs) -> Result<()> {
         }
     }
     print_summary(&p, &r, &w.dir, &w.files, total);
+    println!("  re-simulation: {}", resim.verdict_line());
+    if resim.deviates() {
+        // Exit 0 (the optimum itself converged); the verdict is a warning and `deviates` in
+        // summary.json (docs/simulate.md).
+        eprintln!(
+            "WARNING: the re-simulation of the optimal controls deviates from the solution ({}); the solution is not a trustworthy trajectory of the model: refine the mesh or use midpoint or trapezoidal (summary.json `resimulation`; thresholds in `[resimulation]`)",
+            resim.verdict_line().trim_start_matches("DEVIATES: ")
+        );
+    }
     if let (Some(src), Some(g)) = (&r.guess_sources, &args.guess) {
         println!(
             "  {}",
@@ -286,6 +296,14 @@ fn print_summary(p: &Problem, r: &RunResult, dir: &Path, files: &[String], total
             );
         }
     }
+    for ph in solve::phase_times(p, r) {
+        if let Some((lo, hi)) = ph.bounds {
+            println!(
+                "  phase {}: final time {:.6} s (free duration in [{lo}, {hi}] s)",
+                ph.name, ph.final_time
+            );
+        }
+    }
     let s = &last.stats;
     println!(
         "  time: evaluation {:.3} s, QP {:.3} s, other {:.3} s",
@@ -326,6 +344,12 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
     });
     check_out(&dir)?;
     let run = simulate::run(&p, &opts)?;
+    if let Some(status) = run.unconverged_source() {
+        eprintln!(
+            "WARNING: the source solution {} is marked `{status}`, not `converged`: its controls are the solver's last iterate, not an optimum",
+            run.controls_file
+        );
+    }
     let w = simulate::write_outputs(&p, &run, &dir)?;
     let (dir, files) = (w.dir, w.files);
     let r = &run.result;
@@ -377,6 +401,17 @@ fn fit(
     synthesize: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
     if let Some(dir) = synthesize {
+        // Bad input is exit 3 as in the other commands: the argument must name a directory.
+        if let Some(f) = dir.ancestors().find(|a| a.exists()).filter(|a| !a.is_dir()) {
+            return Err(Failure::Input(Box::new(hilltop_problem::Diagnostic::file(
+                "--synthesize",
+                format!(
+                    "`{}` is not a directory; expected a directory (created if missing) for the synthetic trials",
+                    f.display()
+                ),
+            )))
+            .into());
+        }
         let files = hilltop_fit::synth::write(dir)?;
         println!(
             "hilltop fit --synthesize: wrote {} files to {}",
@@ -401,6 +436,9 @@ fn fit(
         .map_or(dir.clone(), Path::to_path_buf);
     if !quiet {
         print!("{}", hilltop_fit::report::text(&p, &r));
+    }
+    for w in r.warnings.iter().filter(|w| w.kind == "poor_fit") {
+        eprintln!("WARNING: {}", w.message);
     }
     println!("wrote {} files to {}", files.len(), dir.display());
     if r.success {

@@ -180,7 +180,7 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
         (
             "unknown top-level key",
             with("[solverr]\ntol = 1e-6\n"),
-            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`, `output`)",
+            "error: bad.toml:14:2: `solverr`: unknown key `solverr`; did you mean `solver`? (expected one of: `name`, `description`, `model`, `transcription`, `phase`, `goal`, `constraint`, `guess`, `solver`, `stage`, `output`, `resimulation`)",
         ),
         (
             "unknown phase key",
@@ -376,6 +376,21 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "zero activation time constant in the model file",
             BASE.replace("models/pendulum.toml", "models/no_tau.toml"),
             "error: models/no_tau.toml:38:11: `muscle[0].tau_act`: muscle `muscle1`: tau_act [s]: found 0, expected > 0",
+        ),
+        (
+            "re-simulation threshold zero",
+            with("[resimulation]\nmax_coordinate_error = 0.0\n"),
+            "error: bad.toml:15:24: `resimulation.max_coordinate_error`: expected a finite threshold > 0, found 0",
+        ),
+        (
+            "re-simulation threshold NaN",
+            with("[resimulation]\nmax_fiber_length_error = nan\n"),
+            "error: bad.toml:15:26: `resimulation.max_fiber_length_error`: expected a finite threshold > 0, found NaN",
+        ),
+        (
+            "unknown re-simulation key",
+            with("[resimulation]\nmax_angle_error = 0.1\n"),
+            "error: bad.toml:15:1: `resimulation.max_angle_error`: unknown key `max_angle_error`; did you mean `max_speed_error`? (expected one of: `max_coordinate_error`, `max_speed_error`, `max_activation_error`, `max_fiber_length_error`)",
         ),
         (
             "no model",

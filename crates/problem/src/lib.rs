@@ -102,6 +102,8 @@ pub struct Problem {
     /// The ground reactions the solution is compared with (`[output] grf_reference`, else the
     /// first `track_grf` goal's file).
     pub grf_reference: Option<grf::GrfReference>,
+    /// Thresholds of the re-simulation check (`[resimulation]`).
+    pub resimulation: simulate::ResimulationThresholds,
 }
 
 /// One pattern of the problem file and the names it matched.

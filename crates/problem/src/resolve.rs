@@ -1030,6 +1030,14 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         });
     }
 
+    // ---- re-simulation thresholds
+    if let Err((field, v)) = file.resimulation.validate() {
+        return Err(cx.err(
+            &key_path!["resimulation", field],
+            format!("expected a finite threshold > 0, found {v}"),
+        ));
+    }
+
     let mut chunks: Vec<&[u8]> = vec![text.as_bytes()];
     chunks.extend(cx.files.iter().map(|(_, b)| b.as_slice()));
     let hash = fnv1a(&chunks);
@@ -1055,6 +1063,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
             v
         },
         grf_reference,
+        resimulation: file.resimulation,
     })
 }
 

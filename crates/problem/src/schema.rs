@@ -51,6 +51,9 @@ pub struct ProblemFile {
     /// What `solve` writes besides the solution.
     #[serde(default)]
     pub output: OutputSection,
+    /// Thresholds of the re-simulation check of `hilltop solve`, per state kind.
+    #[serde(default)]
+    pub resimulation: crate::simulate::ResimulationThresholds,
 }
 
 /// `[output]`.

@@ -838,8 +838,10 @@ struct Summary<'a> {
     settings: &'a SqpSettings,
     stages: Vec<StageOut>,
     most_violated: Vec<ViolOut>,
+    /// Per phase: name, duration and final time (free durations are decision variables).
+    phases: Vec<PhaseTime>,
     /// Re-simulation check of the optimal controls (`crate::simulate`).
-    resimulation: crate::simulate::ResimulationReport,
+    resimulation: &'a crate::simulate::ResimulationReport,
     /// The ground-reaction reference file (models with contact and a reference only).
     #[serde(skip_serializing_if = "Option::is_none")]
     grf_reference: Option<String>,
@@ -864,6 +866,48 @@ impl Serialize for Ordered {
         }
         m.end()
     }
+}
+
+/// One phase's timing in a solution (console and summary.json `phases`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PhaseTime {
+    /// Phase name.
+    pub name: String,
+    /// Whether the duration was free (optimized within its bounds).
+    pub free_duration: bool,
+    /// The bounds of a free duration \[s\].
+    #[serde(skip)]
+    pub bounds: Option<(f64, f64)>,
+    /// Duration of the solution \[s\].
+    pub duration: f64,
+    /// Time of the phase's last node \[s\].
+    pub final_time: f64,
+}
+
+/// Every phase's timing in the last stage's solution.
+pub fn phase_times(p: &Problem, r: &RunResult) -> Vec<PhaseTime> {
+    r.last()
+        .trajectories
+        .iter()
+        .zip(&p.phases)
+        .map(|(tr, ph)| {
+            let t0 = tr.time.first().copied().unwrap_or(f64::NAN);
+            let t1 = tr.time.last().copied().unwrap_or(f64::NAN);
+            let bounds = match ph.duration {
+                hilltop_collocation::Duration::Free { bounds, .. } => {
+                    Some((bounds.lower, bounds.upper))
+                }
+                _ => None,
+            };
+            PhaseTime {
+                name: ph.name.clone(),
+                free_duration: bounds.is_some(),
+                bounds,
+                duration: t1 - t0,
+                final_time: t1,
+            }
+        })
+        .collect()
 }
 
 #[derive(Serialize)]
@@ -935,10 +979,11 @@ pub fn write_outputs(
     dir: &Path,
     total: Duration,
 ) -> Result<Vec<String>> {
-    write_outputs_with(p, r, dir, total, false).map(|w| w.files)
+    write_outputs_with(p, r, dir, total, false, &resimulation_summary(p, r)).map(|w| w.files)
 }
 
-/// [`write_outputs`], returning where the run went: all files are written into a temporary
+/// [`write_outputs`] with the re-simulation report given (callers that also print it compute
+/// it once), returning where the run went: all files are written into a temporary
 /// folder that replaces `dir` as a whole (no stale file of an earlier run remains), except
 /// that a failed or interrupted run into a folder holding a converged one goes beside it
 /// (`<dir>.failed-<n>`, `<dir>.interrupted-<n>`) unless `overwrite`
@@ -949,6 +994,7 @@ pub fn write_outputs_with(
     dir: &Path,
     total: Duration,
     overwrite: bool,
+    resimulation: &crate::simulate::ResimulationReport,
 ) -> Result<crate::output::Written> {
     let last = r.last();
     let marker = outcome(p, r);
@@ -1097,7 +1143,8 @@ pub fn write_outputs_with(
                 violation: v.violation,
             })
             .collect(),
-        resimulation: resimulation_summary(p, r),
+        phases: phase_times(p, r),
+        resimulation,
         grf_reference: grf.as_ref().map(|c| c.file.clone()),
         grf_rms: grf.as_ref().map(|c| Ordered(c.rms.clone())),
         grf_not_compared: grf.as_ref().map(|c| c.skipped.clone()),
@@ -1156,14 +1203,16 @@ pub fn default_out_dir(p: &Problem) -> PathBuf {
 }
 
 /// The re-simulation check of a `hilltop solve` run (first phase of the last stage, default
-/// settings); skipped when the run was interrupted.
-fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::ResimulationReport {
+/// integrator settings, the problem's `[resimulation]` thresholds); skipped when the run was
+/// interrupted.
+pub fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::ResimulationReport {
     let last = r.last();
     let settings = crate::simulate::resimulation_settings();
     let Some(tr) = last.trajectories.first() else {
         let mut rep =
             crate::simulate::ResimulationReport::new("", last.transcription.scheme, &settings);
         rep.message = "no trajectory".into();
+        rep.thresholds = p.resimulation;
         return rep;
     };
     if r.interrupted {
@@ -1173,6 +1222,7 @@ fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::Resimula
             &settings,
         );
         rep.message = "the solve was interrupted".into();
+        rep.thresholds = p.resimulation;
         return rep;
     }
     crate::simulate::resimulation_check(p, tr, last.transcription.scheme, &settings)
