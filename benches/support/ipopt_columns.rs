@@ -350,6 +350,7 @@ pub fn variants(
                         let mut p = with_stage(base.clone(), scheme, n);
                         if kind == GuessKind::Plain {
                             p.guess.fiber_equilibrium = false;
+                            p.guess.default_fibers.clear();
                         }
                         let label =
                             format!("{name} {} N = {n} {} guess", scheme.name(), kind.name());

@@ -420,9 +420,13 @@ pub const EQUILIBRIUM_GUESS_NODES: usize = 101;
 
 /// Puts every fiber length of `g` at static equilibrium (hilltop-muscle's
 /// `equilibrium_fiber_length`: Eq. 41 with zero velocities, shortest root) for the node's
-/// activation and muscle length, with backward-difference derivatives on the node grid.
-/// Returns the fiber states it set.
-fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<Vec<String>, String> {
+/// activation and muscle length, with backward-difference derivatives on the node grid; only
+/// the fiber states in `only` when given. Returns the fiber states it set.
+fn equilibrate_fibers(
+    p: &Problem,
+    g: &mut Trajectory,
+    only: Option<&[String]>,
+) -> Result<Vec<String>, String> {
     let mut set = Vec::new();
     let col = |g: &Trajectory, n: &str| g.state_names.iter().position(|s| s == n);
     let qcols: Vec<Option<usize>> = p
@@ -438,6 +442,9 @@ fn equilibrate_fibers(p: &Problem, g: &mut Trajectory) -> Result<Vec<String>, St
         else {
             continue;
         };
+        if only.is_some_and(|o| !o.contains(&fiber_state(name))) {
+            continue;
+        }
         set.push(fiber_state(name));
         g.set_state_with(l, |k, s| {
             for (qj, c) in q.iter_mut().zip(&qcols) {
@@ -485,24 +492,35 @@ pub fn build_guess_sources(
             Some(t) if t.time.len() >= 2 => {
                 let (mut g, mut src) = guess_from_table_sources(p, pi, t);
                 if p.guess.fiber_equilibrium {
-                    src.equilibrium = equilibrate_fibers(p, &mut g)?;
-                    src.from_table.retain(|n| !src.equilibrium.contains(n));
-                    src.from_rules.retain(|n| !src.equilibrium.contains(n));
+                    src.equilibrium = equilibrate_fibers(p, &mut g, None)?;
+                } else if !p.guess.default_fibers.is_empty() {
+                    // The default rule: fibers neither in the table nor given a value.
+                    let missing: Vec<String> = p
+                        .guess
+                        .default_fibers
+                        .iter()
+                        .filter(|n| src.from_rules.contains(n))
+                        .cloned()
+                        .collect();
+                    if !missing.is_empty() {
+                        src.equilibrium = equilibrate_fibers(p, &mut g, Some(&missing))?;
+                    }
                 }
+                src.from_table.retain(|n| !src.equilibrium.contains(n));
+                src.from_rules.retain(|n| !src.equilibrium.contains(n));
                 sources.get_or_insert(src);
                 Ok(g)
             }
             _ => {
                 let (x0, x1, u) = formula_guess(p, pi);
-                let nodes = if p.guess.fiber_equilibrium {
-                    EQUILIBRIUM_GUESS_NODES
-                } else {
-                    2
-                };
+                let some = p.guess.fiber_equilibrium || !p.guess.default_fibers.is_empty();
+                let nodes = if some { EQUILIBRIUM_GUESS_NODES } else { 2 };
                 let mut g = Trajectory::linear_guess(&ocp.phases[pi], nodes, &x0, &x1, &u)
                     .map_err(|e| e.to_string())?;
                 if p.guess.fiber_equilibrium {
-                    equilibrate_fibers(p, &mut g)?;
+                    equilibrate_fibers(p, &mut g, None)?;
+                } else if some {
+                    equilibrate_fibers(p, &mut g, Some(&p.guess.default_fibers))?;
                 }
                 Ok(g)
             }

@@ -272,8 +272,12 @@ pub struct GuessSpec {
     pub end: Vec<Option<f64>>,
     /// Coordinate speeds take the coordinate's average rate.
     pub average_speeds: bool,
-    /// Fiber lengths at static equilibrium.
+    /// Every fiber length at static equilibrium (`fibers = "equilibrium"`).
     pub fiber_equilibrium: bool,
+    /// The fiber states the guess gives no value, put at static equilibrium by the default
+    /// rule (`fibers = "auto"`; empty otherwise). A file guess equilibrates those of them the
+    /// file has no column for.
+    pub default_fibers: Vec<String>,
     /// The file of a `file` guess.
     pub file: Option<GuessFile>,
 }

@@ -958,6 +958,19 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         (_, None) => None,
     };
     let _ = all_vars;
+    let default_fibers: Vec<String> = if g.fibers == FiberGuess::Auto {
+        (0..state_names.len())
+            .filter(|&i| {
+                state_kinds[i] == Kind::Fiber
+                    && guess_values[i].is_none()
+                    && guess_start[i].is_none()
+                    && guess_end[i].is_none()
+            })
+            .map(|i| state_names[i].clone())
+            .collect()
+    } else {
+        Vec::new()
+    };
     let guess = GuessSpec {
         kind: g.kind,
         values: guess_values,
@@ -965,6 +978,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         end: guess_end,
         average_speeds: g.speeds == SpeedGuess::Average && g.kind == GuessKind::Linear,
         fiber_equilibrium: g.fibers == FiberGuess::Equilibrium,
+        default_fibers,
         file: guess_file.map(|(p, t)| {
             let exact = read_trajectory(&t, &labels);
             super::GuessFile {

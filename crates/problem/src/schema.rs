@@ -541,8 +541,13 @@ pub enum SpeedGuess {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FiberGuess {
-    /// Like any other state (default).
+    /// A fiber length the guess gives a value (`values`, `start`, `end` or a file column) keeps
+    /// it; every other one is put at static equilibrium as with `Equilibrium` (default: a fiber
+    /// length of 1 with a slack or overstretched tendon violates the dynamics by its whole
+    /// force, the equilibrium does not).
     #[default]
+    Auto,
+    /// Like any other state (values, boundary values or 1).
     Values,
     /// Static fiber equilibrium (Eq. 41 with zero velocities, hilltop-muscle's
     /// `equilibrium_fiber_length`) at the guessed activation and muscle length of every node.
@@ -564,7 +569,7 @@ pub struct GuessSection {
     pub end: BTreeMap<String, f64>,
     /// `average` (default) or `values`.
     pub speeds: SpeedGuess,
-    /// `values` (default) or `equilibrium` (the guess is then sampled at 101 nodes).
+    /// `auto` (default), `values` or `equilibrium` (the guess is then sampled at 101 nodes).
     pub fibers: FiberGuess,
     /// type = "file": the file, relative to the problem file.
     pub file: Option<String>,
