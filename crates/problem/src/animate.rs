@@ -336,13 +336,7 @@ pub fn load_solution_dir(dir: &Path, problem: Option<&Path>) -> Result<SolvedDir
                 "not a complete Hilltop solution of problem `{}`; expected the \
                  hilltop_scheme/hilltop_intervals/hilltop_duration header keys and the columns {}",
                 p.name,
-                p.labels
-                    .state_labels
-                    .iter()
-                    .chain(&p.labels.control_labels)
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                p.labels.column_list()
             ),
         )
     })?;

@@ -557,13 +557,7 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
                             "not a complete Hilltop solution of this problem's model; expected \
                              the hilltop_scheme/hilltop_intervals/hilltop_duration header keys and \
                              the columns {}",
-                            p.labels
-                                .state_labels
-                                .iter()
-                                .chain(&p.labels.control_labels)
-                                .cloned()
-                                .collect::<Vec<_>>()
-                                .join(", ")
+                            p.labels.column_list()
                         ),
                     )
                 })?;

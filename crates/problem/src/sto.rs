@@ -57,6 +57,16 @@ pub struct Labels {
 }
 
 impl Labels {
+    /// Every state and control label, comma separated (the columns a solution file needs).
+    pub fn column_list(&self) -> String {
+        self.state_labels
+            .iter()
+            .chain(&self.control_labels)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// Labels for states and controls named by hilltop-model's convention; `coordinates` are
     /// `(name, joint, rotational)`, `muscles` the muscle names.
     pub fn new(
