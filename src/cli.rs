@@ -50,7 +50,7 @@ pub struct FitArgs {
     /// The fit file (TOML; see docs/fit-format.md).
     #[arg(value_name = "FILE", required_unless_present = "synthesize")]
     pub file: Option<PathBuf>,
-    /// Output directory (created if missing; default `out/<fit name>`).
+    /// Output directory (created if missing; default `out/<file stem>-<hash of its path>`).
     #[arg(short = 'o', long = "out", value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Only print where the outputs went.

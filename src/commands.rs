@@ -392,7 +392,8 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
 }
 
 /// `hilltop fit`: with `synthesize`, write the synthetic trials there; otherwise load `file`,
-/// fit, write the outputs into `out` (default `out/<name>`) and print the summary. Bad input
+/// fit, write the outputs into `out` (default `out/<file stem>-<hash>` as for `solve`) and
+/// print the summary. Bad input
 /// exits with code 3, a fit that does not converge with code 4 (outputs written).
 fn fit(
     file: Option<&std::path::Path>,
@@ -427,7 +428,7 @@ fn fit(
     let r = hilltop_fit::fit(&p).map_err(|e| Failure::Solver(format!("fit failed: {e}")))?;
     let dir = out
         .map(|d| d.to_path_buf())
-        .unwrap_or_else(|| std::path::Path::new("out").join(&p.name));
+        .unwrap_or_else(|| solve::default_out_dir_for(file, &p.name));
     check_out(&dir)?;
     let files = hilltop_fit::report::write(&p, &r, &dir)?;
     let dir = files

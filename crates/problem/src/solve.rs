@@ -1193,12 +1193,17 @@ pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
 /// two files never share one (even with the same `name` or the same file name in different
 /// folders).
 pub fn default_out_dir(p: &Problem) -> PathBuf {
-    let path = Path::new(&p.source);
+    default_out_dir_for(Path::new(&p.source), &p.name)
+}
+
+/// [`default_out_dir`] of the input file `path` (a problem or fit file); `name` stands in for a
+/// path without a file name.
+pub fn default_out_dir_for(path: &Path, name: &str) -> PathBuf {
     let canonical = fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     let hash = crate::resolve::fnv1a(&[canonical.to_string_lossy().as_bytes()]);
     let stem = path
         .file_stem()
-        .map_or_else(|| p.name.clone(), |s| s.to_string_lossy().into_owned());
+        .map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
     Path::new("out").join(format!("{}-{:08x}", sanitize(&stem), hash >> 32))
 }
 
@@ -1226,4 +1231,25 @@ pub fn resimulation_summary(p: &Problem, r: &RunResult) -> crate::simulate::Resi
         return rep;
     }
     crate::simulate::resimulation_check(p, tr, last.transcription.scheme, &settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::default_out_dir_for;
+    use std::path::Path;
+
+    /// Same file, same folder; the same file name in two folders, two folders.
+    #[test]
+    fn default_folders_follow_the_canonical_path() {
+        let a = Path::new("/nonexistent/a/fit.toml");
+        let b = Path::new("/nonexistent/b/fit.toml");
+        assert_eq!(default_out_dir_for(a, "x"), default_out_dir_for(a, "y"));
+        assert_ne!(default_out_dir_for(a, "x"), default_out_dir_for(b, "x"));
+        let d = default_out_dir_for(a, "x");
+        let s = d.to_string_lossy();
+        assert!(
+            s.starts_with("out/fit-") && s.len() == "out/fit-".len() + 8,
+            "{s}"
+        );
+    }
 }
