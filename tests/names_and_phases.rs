@@ -273,6 +273,14 @@ fn two_phase_solution_is_continuous_in_state_and_time() {
         a.time[last]
     );
     assert!((b.time[b.time.len() - 1] - (d1 + d2)).abs() < 1e-12);
+    // summary.json's final times are those of the files (the output clock)
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let final_time = |k: usize| summary["phases"][k]["final_time"].as_f64().unwrap();
+    assert!((final_time(0) - a.time[last]).abs() < 1e-9);
+    assert!((final_time(1) - b.time[b.time.len() - 1]).abs() < 1e-9);
 }
 
 /// `link = "none"`: independent phases; phase 2's clock restarts at 0 and its start state is
@@ -288,4 +296,30 @@ fn unlinked_phases_restart_their_clock() {
         .map(|l| (a.column(l).unwrap()[last] - b.column(l).unwrap()[0]).abs())
         .fold(0.0, f64::max);
     assert!(jump > 1e-3, "largest jump {jump}");
+}
+
+/// Goal weights: an exact key wins over a pattern also when it is scoped
+/// (`excitation:muscle1_e` beats `muscle*_e`, which sorts after it and so is applied later).
+#[test]
+fn scoped_exact_weight_beats_a_pattern() {
+    let text = std::fs::read_to_string(root().join("problems/pendulum.toml"))
+        .unwrap()
+        .replace(
+            "type = \"effort\"",
+            "type = \"effort\"\nweights = { \"excitation:muscle1_e\" = 5.0, \"*_e\" = 2.0 }",
+        );
+    let p = from_text(&text, "weights.toml", &root().join("problems")).unwrap();
+    let hilltop_problem::GoalDetail::Effort { controls } = &p.goals[0].detail else {
+        panic!("an effort goal");
+    };
+    let names = &p.labels.control_names;
+    let w = |n: &str| {
+        controls
+            .iter()
+            .find(|(i, _)| names[*i] == n)
+            .map(|(_, f)| *f)
+            .unwrap()
+    };
+    assert_eq!(w("muscle1_e"), 5.0);
+    assert_eq!(w("muscle2_e"), 2.0);
 }

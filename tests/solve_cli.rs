@@ -494,7 +494,10 @@ fn stop_signals_during_setup_end_the_run_within_a_second() {
     for sig in ["INT", "TERM"] {
         let out = dir.path().join(format!("out_{sig}"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_hilltop"))
+            // The ~4.6 GiB estimate must not be refused on a small machine: the setup is the
+            // point here, and the run is stopped long before it allocates that much.
             .args(["solve", f.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .args(["--memory-limit", "1000"])
             .stderr(Stdio::piped())
             .stdout(Stdio::piped())
             .spawn()

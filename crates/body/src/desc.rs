@@ -526,7 +526,7 @@ fn compact(text: &str) -> String {
             let bytes = body.as_bytes();
             let mut i = 0;
             while i + 3 < bytes.len() + 1 {
-                if body[i..].starts_with("\", \"") && (i == 0 || bytes[i - 1] != b'\\') {
+                if bytes[i..].starts_with(b"\", \"") && (i == 0 || bytes[i - 1] != b'\\') {
                     out.push_str(&format!("    \"{}\",\n", &body[start..i]));
                     start = i + 4;
                     i += 4;

@@ -173,8 +173,8 @@ pub struct CollocationNlp {
 }
 
 /// How many term instances (or mesh points during transcription) pass between two looks at the
-/// cancel flag: one atomic load per block of this many, so a cancelled evaluation of even
-/// 10^6 instances ends within milliseconds, at no measurable cost.
+/// cancel flag: one atomic load per block of this many (the cost of that load was not
+/// measured separately; the benchmarks include it).
 pub const CANCEL_CHECK_EVERY: usize = 256;
 
 /// The message of the [`EvalError`] an evaluation returns when the cancel flag is set.

@@ -10,9 +10,9 @@
 //! * Muscles: via-point paths as polylines (`Model::muscle_path_points`); moment-arm and
 //!   polynomial paths have no geometry and are listed in [`Scene::undrawn_muscles`].
 //! * Contacts: force on the body from the model's contact law (`Model::contact_force`) at the
-//!   node's coordinates and speeds, applied at the sphere's lowest point. This is the hook for
-//!   per-foot resultants and centres of pressure: they are sums over [`ContactFrame`]s of one
-//!   body.
+//!   node's coordinates and speeds, applied at the sphere's lowest point: one arrow per sphere
+//!   (per-foot resultants and centres of pressure are `Model::ground_reaction` and
+//!   [`crate::grf::table`]).
 //!
 //! [`load_solution_dir`] reads a `hilltop solve` output directory back (summary.json names the
 //! problem file, solution.sto holds the trajectory).

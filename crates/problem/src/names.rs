@@ -167,15 +167,6 @@ pub fn is_pattern(s: &str) -> bool {
     s.contains('*')
 }
 
-/// Every name of `names` that `pattern` matches, with its capture, in `names` order.
-pub fn expand<'a>(pattern: &str, names: &'a [String]) -> Vec<(usize, &'a str)> {
-    names
-        .iter()
-        .enumerate()
-        .filter_map(|(i, n)| matches(pattern, n).map(|c| (i, c)))
-        .collect()
-}
-
 /// `pattern` with its (single) `*` replaced by `capture`.
 pub fn substitute(pattern: &str, capture: &str) -> String {
     pattern.replacen('*', capture, 1)
@@ -207,8 +198,6 @@ mod tests {
         assert_eq!(matches("a*b", "ab"), Some(""));
         assert_eq!(matches("ab*ba", "aba"), None);
         assert_eq!(substitute("*_l", "hip_flexion"), "hip_flexion_l");
-        let names: Vec<String> = ["q", "q_dot", "m1_a", "m2_a"].map(String::from).to_vec();
-        assert_eq!(expand("*_a", &names), vec![(2, "m1"), (3, "m2")]);
     }
 
     #[test]

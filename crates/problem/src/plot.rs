@@ -5,8 +5,8 @@
 //!
 //! Readability rules:
 //! * Legends never cover data: [`Legend::Outside`] (the default) puts the legend in a column
-//!   right of the plot area (the panel grows by the widest legend of the figure, so every plot
-//!   area keeps its size); a corner position is used only when no line segment of the panel
+//!   right of the plot area (each grid column grows by the widest outside legend in that column,
+//!   so every plot area keeps its size); a corner position is used only when no line segment of the panel
 //!   passes through the legend box, else the legend moves outside.
 //! * Autoscaled y ranges leave a margin of [`Y_MARGIN`] of the data range above and below
 //!   (x ranges are the data's: time axes start and end with the motion).

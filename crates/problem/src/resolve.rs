@@ -1636,8 +1636,13 @@ fn weight_factors(
         )?;
         let pattern = parse_scoped(key).is_ok_and(|s| is_pattern(s.text));
         for (slot, _) in &hits {
-            // exact keys win over patterns
-            if !pattern || !w.contains_key(&chosen[*slot]) {
+            // exact keys (also scoped ones, `activation:m_a`) win over patterns
+            let exact_key = || {
+                w.keys().any(|k| {
+                    parse_scoped(k).is_ok_and(|s| !is_pattern(s.text) && s.text == chosen[*slot])
+                })
+            };
+            if !pattern || !exact_key() {
                 f[*slot] = v;
             }
         }

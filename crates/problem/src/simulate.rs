@@ -860,8 +860,8 @@ impl ResimulationReport {
         self.status == "deviates"
     }
 
-    /// The console line of the verdict, e.g. `within thresholds (max 0.0030 rad at
-    /// r_elbow_flex, threshold 0.05)` or `DEVIATES: 4.03 rad at r_elbow_flex > 0.05
+    /// The console line of the verdict, e.g. `within thresholds (max 4.557e-2 rad at q,
+    /// threshold 0.05)` or `DEVIATES: 4.030 rad at r_elbow_flex > 0.05
     /// (max_coordinate_error); 2 more states beyond their thresholds`.
     pub fn verdict_line(&self) -> String {
         match self.status {

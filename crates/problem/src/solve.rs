@@ -884,13 +884,16 @@ pub struct PhaseTime {
     pub final_time: f64,
 }
 
-/// Every phase's timing in the last stage's solution.
+/// Every phase's timing in the last stage's solution; final times on the output clock (a
+/// linked phase continues the previous one's, [`phase_start_times`]).
 pub fn phase_times(p: &Problem, r: &RunResult) -> Vec<PhaseTime> {
-    r.last()
-        .trajectories
+    let trajectories = &r.last().trajectories;
+    let starts = phase_start_times(p, trajectories);
+    trajectories
         .iter()
         .zip(&p.phases)
-        .map(|(tr, ph)| {
+        .zip(starts)
+        .map(|((tr, ph), start)| {
             let t0 = tr.time.first().copied().unwrap_or(f64::NAN);
             let t1 = tr.time.last().copied().unwrap_or(f64::NAN);
             let bounds = match ph.duration {
@@ -904,7 +907,7 @@ pub fn phase_times(p: &Problem, r: &RunResult) -> Vec<PhaseTime> {
                 free_duration: bounds.is_some(),
                 bounds,
                 duration: t1 - t0,
-                final_time: t1,
+                final_time: start + t1 - t0,
             }
         })
         .collect()

@@ -494,11 +494,7 @@ impl<N: Nlp> SqpSolver<N> {
                 format!("time limit {tl} s reached (KKT error {:.2e})", run.kkt),
             ));
         }
-        if self
-            .cancel
-            .as_ref()
-            .is_some_and(|c| c.load(Ordering::Relaxed))
-        {
+        if self.cancelled() {
             return Some((
                 SqpStatus::UserStop,
                 "cancelled through the cancel flag".into(),
