@@ -342,11 +342,16 @@ pub fn run_stages(
             .is_some_and(|f| f.load(Ordering::SeqCst))
     };
     let ocp = build_ocp(p);
-    let (mut start, guess_sources) = crate::build_guess_sources(p, &ocp, guess)
-        .map_err(|e| input_error(p, "the initial guess cannot be built", e))?;
+    let resume = opts.resume.as_deref();
+    // A resumed stage starts from the saved iterate; later stages from the previous solution.
+    let (mut start, guess_sources) = if resume.is_some() {
+        (Vec::new(), None)
+    } else {
+        crate::build_guess_sources(p, &ocp, guess)
+            .map_err(|e| input_error(p, "the initial guess cannot be built", e))?
+    };
     let mut stages: Vec<StageResult> = Vec::new();
     let mut interrupted = false;
-    let resume = opts.resume.as_deref();
     if let Some(rs) = resume
         && (rs.stages != p.stages.len() || rs.stage >= p.stages.len())
     {
@@ -363,11 +368,7 @@ pub fn run_stages(
     }
     let first_stage = resume.map_or(0, |r| r.stage);
     for (k, st) in p.stages.iter().enumerate().skip(first_stage) {
-        if opts
-            .cancel
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::SeqCst))
-        {
+        if cancelled() {
             interrupted = true;
             break;
         }
@@ -514,11 +515,7 @@ pub fn run_stages(
     Ok(RunResult {
         stages,
         first_stage,
-        guess_sources: if resume.is_some() {
-            None
-        } else {
-            guess_sources
-        },
+        guess_sources,
         interrupted,
     })
 }
