@@ -43,19 +43,20 @@ fn pendulum_and_arm26_converge_superlinearly() {
     }
 }
 
-/// hanging_mass at N = 50 in every scheme from the plain linear guess (`fibers = "equilibrium"`
-/// removed): converged, objective within 1e-6 relative of the solve from the file's guess
-/// (reference: that solve, itself cross-checked with IPOPT in tests/ipopt_crosscheck.rs).
-#[test]
-fn hanging_mass_from_the_plain_guess_reaches_the_same_optimum() {
-    let text = std::fs::read_to_string(root().join("problems/hanging_mass.toml")).unwrap();
+/// `name` at N = 50 in every scheme from the plain linear guess (`fibers = "equilibrium"`
+/// removed: fiber lengths 1.0): converged, objective within 1e-6 relative of the solve from the
+/// file's guess (reference: that solve, itself cross-checked with IPOPT in
+/// tests/ipopt_crosscheck.rs; the pendulum's backward Euler / midpoint optima 0.0073576158 /
+/// 0.0066436031 are IPOPT's at tol 1e-11).
+fn plain_guess_reaches_the_same_optimum(name: &str) {
+    let text = std::fs::read_to_string(root().join(format!("problems/{name}.toml"))).unwrap();
     let plain_text = text.replace("fibers = \"equilibrium\"", "");
     assert_ne!(plain_text, text, "the file sets the equilibrium guess");
     for scheme in [Scheme::BackwardEuler, Scheme::Midpoint, Scheme::Trapezoidal] {
         let mut runs = Vec::new();
         for t in [&text, &plain_text] {
             let mut p =
-                hilltop_problem::from_text(t, "hanging_mass.toml", &root().join("problems"))
+                hilltop_problem::from_text(t, &format!("{name}.toml"), &root().join("problems"))
                     .unwrap();
             let settings = p.stages[0].settings.clone();
             p.stages = vec![Stage {
@@ -67,16 +68,46 @@ fn hanging_mass_from_the_plain_guess_reaches_the_same_optimum() {
             assert_eq!(
                 s.status,
                 SqpStatus::Converged,
-                "{scheme:?}: {}",
+                "{name} {scheme:?}: {}",
                 s.diagnostics.message
             );
             runs.push((s.objective, s.stats.iterations));
         }
         let rel = (runs[1].0 - runs[0].0).abs() / runs[0].0;
         println!(
-            "hanging_mass {scheme:?}: file guess {} its, plain guess {} its, objective rel diff {rel:.1e}",
+            "{name} {scheme:?}: file guess {} its, plain guess {} its, objective rel diff {rel:.1e}",
             runs[0].1, runs[1].1
         );
-        assert!(rel < 1e-6, "{scheme:?}: {} vs {}", runs[1].0, runs[0].0);
+        assert!(
+            rel < 1e-6,
+            "{name} {scheme:?}: {} vs {}",
+            runs[1].0,
+            runs[0].0
+        );
+        if name == "pendulum" {
+            let published = match scheme {
+                Scheme::BackwardEuler => Some(0.007_357_615_8),
+                Scheme::Midpoint => Some(0.006_643_603_1),
+                _ => None,
+            };
+            if let Some(f) = published {
+                let rel = (runs[1].0 - f).abs() / f;
+                assert!(rel < 1e-6, "{scheme:?}: {} vs IPOPT's {f}", runs[1].0);
+            }
+        }
     }
+}
+
+#[test]
+fn hanging_mass_from_the_plain_guess_reaches_the_same_optimum() {
+    plain_guess_reaches_the_same_optimum("hanging_mass");
+}
+
+/// Issue 15: from fiber lengths 1.0 the pendulum's first QPs are inconsistent (muscle 1's
+/// tendon is stretched 9 %, muscle 2's slack); the interior step keeps the fibers off their
+/// bounds (before it: 0 of 9 cases converged, stuck at a slack-tendon stationary point of the
+/// violation with muscle 2 at its 1.7 L_o bound).
+#[test]
+fn pendulum_from_the_plain_guess_reaches_the_same_optimum() {
+    plain_guess_reaches_the_same_optimum("pendulum");
 }

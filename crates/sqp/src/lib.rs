@@ -33,14 +33,19 @@
 //!    convexification (`rho` times the QP's row residual, the bound shift times the step), so
 //!    they are the exact-Hessian QP's. Bounds enter as bounds on the step,
 //!    so **every iterate satisfies the variable bounds**.
-//! 3. **Inconsistent linearization**: when Clarabel reports the QP primal infeasible, the
-//!    feasibility QP `min 1/2 ||r||^2 + zeta/2 d'Dd` s.t. `c + J d - r` within the row bounds
-//!    (a Levenberg-Marquardt step with Marquardt scaling, always feasible) gives the step; if
-//!    it cannot reduce the linearized violation much, the QP with its targets moved to what it
-//!    attains is solved instead (it lets the objective move the iterate). Such steps must
-//!    reduce the violation; the multipliers are then re-estimated by least squares. The next
-//!    iteration tries the regular QP again (so the solver leaves this mode as soon as the
-//!    linearization is consistent).
+//! 3. **Inconsistent linearization**: when Clarabel reports the QP primal infeasible (usual
+//!    far from feasibility: collocation guesses violate the dynamics by 1e2), the **interior
+//!    step** (`interior.rs`) answers: one barrier Newton step on the linearized equalities
+//!    (and violated inequality rows) with the bounds as a log barrier, `mu = 0.1`, cut by the
+//!    fraction-to-boundary rule (Waechter & Biegler 2006, eq. 15), so no variable lands on a
+//!    bound where the model may have lost the curvature it needs (a fiber at its length bound
+//!    with a slack tendon). Only if its factorization fails: the feasibility QP
+//!    `min 1/2 ||r||^2 + zeta/2 d'Dd` s.t. `c + J d - r` within the row bounds (a
+//!    Levenberg-Marquardt step with Marquardt scaling, always feasible); if that cannot reduce
+//!    the linearized violation much even at small damping, the QP with its targets moved to
+//!    what it attains. Such steps must reduce the violation; the multipliers are then
+//!    re-estimated by least squares. The next iteration tries the regular QP again (so the
+//!    solver leaves this mode as soon as the linearization is consistent).
 //! 4. **Globalization** (`linesearch.rs`, `filter.rs`): the line-search filter method of
 //!    Waechter & Biegler (2006) on the pair (l1 violation, objective) of the scaled problem,
 //!    with up to `max_soc` second-order corrections against the Maratos effect (cheap on the
@@ -129,6 +134,7 @@
 
 mod filter;
 mod hessian;
+mod interior;
 mod linesearch;
 pub mod nlp;
 mod observer;

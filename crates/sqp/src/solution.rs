@@ -108,8 +108,11 @@ pub struct SqpStats {
     pub active_set_solves: usize,
     /// LDL' factorizations of the active-set KKT matrix (accepted or not).
     pub active_set_factorizations: usize,
-    /// QPs Clarabel reported infeasible (each then relaxed by the feasibility QP).
+    /// QPs Clarabel reported infeasible (each answered by an interior step, or relaxed by the
+    /// feasibility QP when that fails).
     pub infeasible_qps: usize,
+    /// Interior (barrier Newton) steps taken for inconsistent QPs ([`crate`] docs).
+    pub interior_steps: usize,
     /// Times the feasibility restoration phase was entered.
     pub restorations: usize,
     /// Iterations spent in restoration (included in `iterations`).

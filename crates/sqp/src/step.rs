@@ -39,6 +39,10 @@ use crate::sparse::{SymFactor, all_finite, dot, inf_norm, j_mul, sym_mul};
 /// Status message of a solve cancelled during a QP solve (the iterate before the QP is kept).
 const CANCELLED_IN_QP: &str = "cancelled through the cancel flag (during a QP solve)";
 
+/// The least feasibility-QP damping (relative) at which an inconsistent QP's linearization is
+/// judged unable to reduce the violation.
+const ZETA_CONSISTENCY: f64 = 1e-8;
+
 /// Outcome of one active-set (face) solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[allow(dead_code)]
@@ -73,8 +77,10 @@ pub(crate) struct Step {
     pub qp_iterations: usize,
     /// Solved by the active-set path.
     pub active_set: bool,
-    /// The QP was inconsistent: this is the feasibility QP's step.
+    /// The QP was inconsistent: this is the feasibility QP's step, or (`relaxed`) the QP's
+    /// step with its targets moved to what the linearization can attain.
     pub feasibility: bool,
+    pub relaxed: bool,
 }
 
 /// The predicted active set: equalities, fixed variables, and the bounds and inequality rows
@@ -134,31 +140,31 @@ impl Activity {
 /// Active-set solver of the QP: the KKT matrix `[P J'; J -I_inactive]` on a fixed pattern.
 pub(crate) struct ActiveSet {
     /// Position in `kp` of every `P` entry (P pattern order).
-    p_pos: Vec<usize>,
+    pub(crate) p_pos: Vec<usize>,
     /// Position in `kp` of every Jacobian entry (CSC order).
-    j_pos: Vec<usize>,
+    pub(crate) j_pos: Vec<usize>,
     /// Position in `kp` of the diagonal entry of every constraint row.
-    c_diag: Vec<usize>,
-    vals: Vec<f64>,
+    pub(crate) c_diag: Vec<usize>,
+    pub(crate) vals: Vec<f64>,
     /// `vals` with the static regularization the factorization gets.
-    fvals: Vec<f64>,
-    signs: Vec<i8>,
-    fact: SymFactor,
-    rhs: Vec<f64>,
-    sol: Vec<f64>,
-    res: Vec<f64>,
+    pub(crate) fvals: Vec<f64>,
+    pub(crate) signs: Vec<i8>,
+    pub(crate) fact: SymFactor,
+    pub(crate) rhs: Vec<f64>,
+    pub(crate) sol: Vec<f64>,
+    pub(crate) res: Vec<f64>,
     /// The first (regularized) solution, kept when refinement fails.
-    sol0: Vec<f64>,
+    pub(crate) sol0: Vec<f64>,
     /// Active rows with no free variable on the current face.
-    empty: Vec<bool>,
+    pub(crate) empty: Vec<bool>,
     /// Active rows without a free variable that do not hold (released together).
-    release: Vec<usize>,
+    pub(crate) release: Vec<usize>,
     /// The last factorization is valid for the current P, J and active set (SOC re-solves).
     pub factored: bool,
 }
 
 impl ActiveSet {
-    fn new(pp: &CscPattern, jp: &CscPattern) -> Self {
+    pub(crate) fn new(pp: &CscPattern, jp: &CscPattern) -> Self {
         let (n, m) = (jp.ncols, jp.nrows);
         let mut e: Vec<(usize, usize)> = Vec::with_capacity(pp.nnz() + jp.nnz() + m);
         for j in 0..n {
@@ -363,9 +369,22 @@ impl<N: Nlp> SqpSolver<N> {
                 }
                 QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible if !relaxed => {
                     run.st.infeasible_qps += 1;
-                    let (resid, theta) = self
+                    // Far from feasibility: the barrier Newton step (crate::interior).
+                    if let Some(step) = self.interior_step(run, qp_iterations) {
+                        return Ok(step);
+                    }
+                    let (mut resid, mut theta) = self
                         .feasibility_qp(run, run.zeta)
                         .map_err(|(s, m)| StepError::Stop(s, m))?;
+                    // The damping is a trust region for the step, not part of the question
+                    // whether the linearization can reduce the violation: ask that at less
+                    // damping before giving up on a feasibility step.
+                    while resid > 0.9 * theta && run.zeta > ZETA_CONSISTENCY {
+                        run.zeta = (run.zeta * 1e-2).max(ZETA_CONSISTENCY);
+                        (resid, theta) = self
+                            .feasibility_qp(run, run.zeta)
+                            .map_err(|(s, m)| StepError::Stop(s, m))?;
+                    }
                     if resid <= 0.9 * theta {
                         return Ok(self.feasibility_step(qp_iterations));
                     }
@@ -446,6 +465,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations,
                 active_set: false,
                 feasibility: relaxed,
+                relaxed,
             });
         }
         let status = run.last_qp.unwrap_or(QpStatus::Unsolved);
@@ -473,6 +493,7 @@ impl<N: Nlp> SqpSolver<N> {
             qp_iterations,
             active_set: false,
             feasibility: true,
+            relaxed: false,
         }
     }
 
@@ -661,6 +682,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations: 0,
                 active_set: true,
                 feasibility: false,
+                relaxed: false,
             });
         }
         const PASSES: usize = 4;
@@ -726,6 +748,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations: 0,
                 active_set: true,
                 feasibility: false,
+                relaxed: false,
             });
         }
         None

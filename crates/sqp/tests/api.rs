@@ -343,6 +343,44 @@ fn qp_linear_solvers_agree() {
     }
 }
 
+/// An inconsistent first QP is answered by the interior step: min (x - 1)^2 s.t. x^2 = 1/4,
+/// 0 <= x <= 1, from x0 = 0.05 (the linearization asks for x = 0.05 + 2.475 > 1). The barrier
+/// Newton step stops short of the bound (fraction to the boundary), the next QP is consistent,
+/// and the solver converges to the closed-form solution x = 1/2 (lambda = -(x - 1)/x = 1 with
+/// grad f + lambda grad c = 0: -1 + 1 * 1 = 0).
+#[test]
+fn inconsistent_first_qp_takes_an_interior_step() {
+    let funcs = funcs!(f: |x| (x[0] - 1.0).powi(2), c: |x, c| { c[0] = x[0].powi(2); });
+    let nlp = DenseNlp::new(
+        "interior",
+        1,
+        1,
+        vec![0.0],
+        vec![1.0],
+        vec![0.25],
+        vec![0.25],
+        funcs,
+    );
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    let sol = s.solve(&[0.05], None).unwrap();
+    assert_eq!(
+        sol.status,
+        SqpStatus::Converged,
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(sol.stats.infeasible_qps >= 1, "{:?}", sol.stats);
+    assert!(sol.stats.interior_steps >= 1, "{:?}", sol.stats);
+    assert_eq!(sol.stats.restorations, 0);
+    // tol 1e-6 on the violation x^2 - 1/4 = (x - 1/2)(x + 1/2): |x - 1/2| <= 1e-6.
+    assert!((sol.x[0] - 0.5).abs() < 1e-6, "x = {}", sol.x[0]);
+    assert!(
+        (sol.lambda[0] - 1.0).abs() < 1e-6,
+        "lambda = {}",
+        sol.lambda[0]
+    );
+}
+
 #[test]
 fn infeasible_problem_is_locally_infeasible() {
     // x0 + x1 >= 2 and x0^2 + x1 <= 1 with x0 in [0, 1]: incompatible (x0 + x1 >= 2 forces
