@@ -271,7 +271,9 @@ pub struct PolynomialPathDesc {
     pub coordinates: Vec<String>,
     /// The terms (N in Eq. 38).
     pub terms: Vec<PolynomialTerm>,
-    /// Where the polynomial was fitted and how well (information only; see [`crate::fit`]).
+    /// Where the polynomial was fitted and how well (see [`crate::fit`]). Its `ranges` are
+    /// where the path is valid: problems tighten coordinate bounds to them
+    /// ([`crate::Muscle::valid_ranges`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<FitInfo>,
 }
@@ -290,7 +292,8 @@ pub struct PolynomialTerm {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitInfo {
-    /// Fitted range of each coordinate `[min, max]`.
+    /// Fitted range of each coordinate `[min, max]` \[rad or m\], also the range where the
+    /// path is valid (it extrapolates badly outside).
     pub ranges: Vec<[f64; 2]>,
     /// RMS length error over the fit grid \[m\].
     pub rms_length_error: f64,

@@ -62,7 +62,10 @@ pub use desc::{
 };
 pub use dynamics::Workspace;
 pub use error::{DynamicsError, FitError, LoadError, ModelError, ParseError, StoError};
-pub use model::{Actuator, Body, Contact, Coordinate, Model, Muscle, MuscleParameters, PathKind};
+pub use model::{
+    Actuator, Body, Contact, Coordinate, Model, Muscle, MuscleParameters, PathKind, PathRange,
+    PathRangeViolation,
+};
 pub use spatial::Pose;
 
 use num_dual::DualNum;

@@ -141,9 +141,49 @@ pub struct Muscle {
     pub params: MuscleParameters,
     pub(crate) path: Path,
     pub(crate) deps: Vec<usize>,
+    pub(crate) valid: Vec<PathRange>,
+}
+
+/// Where a muscle path is valid along one coordinate: a fitted polynomial path holds its fit
+/// error only inside its fit range (`[muscle.path.fit] ranges`) and extrapolates badly outside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathRange {
+    /// Coordinate index.
+    pub coordinate: usize,
+    /// `[min, max]` \[rad or m\].
+    pub range: [f64; 2],
+}
+
+/// A coordinate value outside a muscle path's valid range (see [`Model::path_range_violation`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathRangeViolation {
+    /// Muscle name.
+    pub muscle: String,
+    /// Coordinate name.
+    pub coordinate: String,
+    /// The path's valid range \[rad or m\].
+    pub range: [f64; 2],
+    /// The coordinate's value \[rad or m\].
+    pub value: f64,
+}
+
+impl std::fmt::Display for PathRangeViolation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "`{}` = {} lies outside [{}, {}], where muscle `{}`'s fitted path is valid",
+            self.coordinate, self.value, self.range[0], self.range[1], self.muscle
+        )
+    }
 }
 
 impl Muscle {
+    /// The coordinate ranges the path is valid in (empty: valid everywhere). Polynomial paths
+    /// with a `[fit]` table are valid inside its `ranges`; other paths everywhere.
+    pub fn valid_ranges(&self) -> &[PathRange] {
+        &self.valid
+    }
+
     /// The kind of the muscle's path.
     pub fn path_kind(&self) -> PathKind {
         match self.path {
@@ -438,6 +478,7 @@ impl Model {
             tau_deact: m.tau_deact,
             tendon_strain: m.tendon_strain,
         };
+        let mut valid = Vec::new();
         let (path, mut deps) = match &m.path {
             PathDesc::MomentArms {
                 length_at_zero,
@@ -468,6 +509,13 @@ impl Model {
                     .map(|t| (t.coefficient, t.exponents.clone()))
                     .collect();
                 let deps = coordinates.clone();
+                if let Some(fit) = &p.fit {
+                    valid = coordinates
+                        .iter()
+                        .zip(&fit.ranges)
+                        .map(|(&coordinate, &range)| PathRange { coordinate, range })
+                        .collect();
+                }
                 (Path::Polynomial { coordinates, terms }, deps)
             }
             PathDesc::ViaPoints { points } => {
@@ -515,6 +563,7 @@ impl Model {
             params,
             path,
             deps,
+            valid,
         }
     }
 
@@ -622,6 +671,22 @@ impl Model {
     /// Index of a muscle by name.
     pub fn muscle_index(&self, name: &str) -> Option<usize> {
         self.muscles.iter().position(|m| m.name == name)
+    }
+
+    /// The first coordinate value of `q` (length nq) outside a muscle path's valid range
+    /// ([`Muscle::valid_ranges`]), in muscle order; `None` when every path is valid at `q`.
+    pub fn path_range_violation(&self, q: &[f64]) -> Option<PathRangeViolation> {
+        self.muscles.iter().find_map(|m| {
+            m.valid.iter().find_map(|r| {
+                let v = q[r.coordinate];
+                (v < r.range[0] || v > r.range[1]).then(|| PathRangeViolation {
+                    muscle: m.name.clone(),
+                    coordinate: self.coordinates[r.coordinate].name.clone(),
+                    range: r.range,
+                    value: v,
+                })
+            })
+        })
     }
 
     /// Actuators in model order (their controls are numbered in this order).

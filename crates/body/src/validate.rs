@@ -300,6 +300,24 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                         ));
                     }
                 }
+                if let Some(fit) = &p.fit {
+                    if fit.ranges.len() != p.coordinates.len() {
+                        return Err(ModelError::invalid(
+                            w("polynomial path fit ranges"),
+                            format!("{} ranges", fit.ranges.len()),
+                            format!("one per coordinate ({})", p.coordinates.len()),
+                        ));
+                    }
+                    for (c, r) in p.coordinates.iter().zip(&fit.ranges) {
+                        if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                            return Err(ModelError::invalid(
+                                w(&format!("polynomial path fit range of `{c}`")),
+                                format!("[{}, {}]", r[0], r[1]),
+                                "finite min < max",
+                            ));
+                        }
+                    }
+                }
             }
             PathDesc::ViaPoints { points } => {
                 if points.len() < 2 {

@@ -132,6 +132,18 @@ fn validation_names_what_is_wrong_and_what_is_expected() {
         ),
         (
             format!(
+                "{BASE}\n[[muscle]]\nname = \"m\"\nf_max = 100.0\nl_opt = 0.1\nl_slack = 0.2\n[muscle.path]\ntype = \"polynomial\"\ncoordinates = [\"q1\"]\nterms = [{{ coefficient = 1.0, exponents = [1] }}]\n[muscle.path.fit]\nranges = [[0.5, -0.5]]\nrms_length_error = 0.0\nmax_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n"
+            ),
+            "muscle `m`: polynomial path fit range of `q1`: found [0.5, -0.5], expected finite min < max",
+        ),
+        (
+            format!(
+                "{BASE}\n[[muscle]]\nname = \"m\"\nf_max = 100.0\nl_opt = 0.1\nl_slack = 0.2\n[muscle.path]\ntype = \"polynomial\"\ncoordinates = [\"q1\"]\nterms = [{{ coefficient = 1.0, exponents = [1] }}]\n[muscle.path.fit]\nranges = []\nrms_length_error = 0.0\nmax_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n"
+            ),
+            "polynomial path fit ranges: found 0 ranges, expected one per coordinate (1)",
+        ),
+        (
+            format!(
                 "{BASE}\n[[contact]]\nname = \"c\"\nbody = \"b\"\nlocation = [0.0, 0.0]\nlaw = {{ smoothing = 0.0 }}\n"
             ),
             "contact `c`: contact parameter `smoothing`: found 0, expected > 0",
