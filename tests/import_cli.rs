@@ -63,10 +63,11 @@ fn arm26_reach_with_the_imported_model_has_the_shipped_optimum() {
 }
 
 /// gait2d_track with the imported 2D_gait.osim (lumbar locked and ranges as the shipped model):
-/// the optimum differs from the shipped model's only through the iliopsoas path, which the
-/// import takes from the source (the conditional point drops above 0.785 rad hip flexion) while
-/// the shipped path keeps it always (measured: 0.1149439 vs 0.1148579, 7.5e-4 relative). About
-/// 10 s in the dev profile (two solves).
+/// the optimum differs from the shipped model's through the fitted paths (both fit the same
+/// geometry over the same ranges, the importer at the lowest degree within 0.1 mm, e.g.
+/// iliopsoas degree 3 vs the shipped 7; measured: 0.1149439 vs 0.1148306, 9.9e-4 relative;
+/// before issue 17, when the shipped iliopsoas kept its conditional point: 0.1148579). About
+/// 13 s in the dev profile (two solves).
 #[test]
 fn gait2d_track_with_the_imported_model() {
     let dir = tempfile::tempdir().unwrap();

@@ -106,7 +106,7 @@ fn gait2d_track_matches_its_reference() {
     regression("gait2d_track", 1e-6, 1e-4);
 }
 
-/// gait2d_predict from its file (23 SQP iterations, 10 s in a release build, converged). Speeds
+/// gait2d_predict from its file (26 SQP iterations, 17 s in the dev profile, converged). Speeds
 /// reach 15 rad/s, so states are compared to 1e-3 RMS.
 #[test]
 fn gait2d_predict_matches_its_reference() {

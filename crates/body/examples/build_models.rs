@@ -10,9 +10,10 @@
 //!
 //! gait2d: pelvis and torso merged into one trunk (lumbar locked at the mean of the reference
 //! kinematics), talus, calcaneus and toes merged into one foot; the 18 muscles as via-point paths
-//! where the source path is made of fixed points (the iliopsoas conditional point kept always),
-//! and as polynomial paths (Eq. 38) fitted to the source geometry (moving and conditional
-//! points) for rectus femoris, vasti and gastrocnemius; contact spheres at heel and toe.
+//! where the source path is made of fixed points, and as polynomial paths (Eq. 38) fitted to the
+//! source geometry (moving and conditional points, the length OpenSim computes with each point
+//! present or dropped) for iliopsoas, rectus femoris, vasti and gastrocnemius; each fit range is
+//! recorded in the file as the path's valid range; contact spheres at heel and toe.
 
 #[path = "../tests/support/osim.rs"]
 mod osim;
@@ -366,6 +367,9 @@ fn gait2d() {
             ),
         ),
         ("vasti", (vec!["knee_angle"], vec![[-1.4, 0.15]], 7)),
+        // The source drops the conditional point above 0.785 rad hip flexion: the length is
+        // continuous there, the moment arm jumps by about 1 mm; the fit smooths that kink.
+        ("iliopsoas", (vec!["hip_flexion"], vec![[-0.6, 1.2]], 7)),
         (
             "gastroc",
             (

@@ -515,62 +515,170 @@ fn arm26_simplification_errors_are_as_documented() {
     }
 }
 
-/// gait2d simplifications: the iliopsoas path keeps the source's conditional point (active for
-/// hip flexion in [-1.5708, 0.785398]) always, so beyond 0.785 rad it is longer than the source:
-/// by under 4.4 mm up to 1.17 rad, and up to 44 mm at the 2.094 rad range limit (walking stays
-/// below 0.7 rad); the polynomial paths hold their fit error
-/// inside their fit ranges only (stored in the model file) and are not meant for use outside.
+/// Source moment arm about `coord` by central differences of the source length (step 1e-6 rad;
+/// `side` -1 / +1 takes a one-sided difference ending / starting at q).
+fn source_arm(
+    src: &Source,
+    s: &OsimMuscle,
+    sq: &HashMap<String, f64>,
+    coord: &str,
+    side: i32,
+) -> f64 {
+    let h = 1e-6;
+    let at = |dq: f64| {
+        let mut x = sq.clone();
+        x.insert(coord.to_string(), sq[coord] + dq);
+        s.length(&src.osim, &x)
+    };
+    match side {
+        0 => -(at(h) - at(-h)) / (2.0 * h),
+        -1 => -(at(0.0) - at(-h)) / h,
+        _ => -(at(h) - at(0.0)) / h,
+    }
+}
+
+/// gait2d iliopsoas: the source's conditional point (active for hip flexion in
+/// [-1.5708, 0.785398]) is dropped above 0.785 rad; the shipped path is a degree-7 polynomial
+/// fitted to that geometry over the fit range [-0.6, 1.2] rad. Against the source on 361 hip
+/// angles over the range (one-sided differences at the switch): length within 0.04 mm; moment
+/// arm within 1.3 mm (the source's moment arm jumps by 0.83 mm at the switch, which no smooth
+/// path follows) and within 0.7 mm farther than 0.1 rad from it; at 1.2 rad 42.1 mm as the
+/// source to 0.5 mm (the old via-point path that kept the point: 1.8 mm). The fit range is the
+/// path's valid range (`valid_ranges`).
 #[test]
-fn gait2d_simplification_errors_are_as_documented() {
+fn gait2d_iliopsoas_follows_the_source_over_the_hip_range() {
     let model = load("gait2d");
     let src = source("gait2d", "2D_gait.osim", "2D_gait");
     let lumbar = gait_lumbar(&model);
-    let m = model.muscle_index("iliopsoas_r").unwrap();
-    let s = src
-        .muscles
-        .iter()
-        .find(|s| s.name == "iliopsoas_r")
-        .unwrap();
-    let k = model.coordinate_index("hip_flexion_r").unwrap();
-    let limit = s
-        .points
-        .iter()
-        .find_map(|p| match &p.kind {
-            osim::PointKind::Conditional(_, r) => Some(r[1]),
-            _ => None,
-        })
-        .unwrap();
-    let mut inside: f64 = 0.0;
-    let mut near: f64 = 0.0;
-    let mut outside: f64 = 0.0;
-    for i in 0..=100 {
+    for side in ["r", "l"] {
+        let name = format!("iliopsoas_{side}");
+        let coord = format!("hip_flexion_{side}");
+        let m = model.muscle_index(&name).unwrap();
+        let s = src.muscles.iter().find(|s| s.name == name).unwrap();
+        let k = model.coordinate_index(&coord).unwrap();
+        let switch = s
+            .points
+            .iter()
+            .find_map(|p| match &p.kind {
+                osim::PointKind::Conditional(_, r) => Some(r[1]),
+                _ => None,
+            })
+            .unwrap();
+        // The source states the switch as 0.785398 rad (about pi / 4).
+        assert!(
+            (switch - std::f64::consts::FRAC_PI_4).abs() < 1e-6,
+            "{switch}"
+        );
+        assert_eq!(model.muscles()[m].path_kind(), PathKind::Polynomial);
+        let valid = model.muscles()[m].valid_ranges();
+        assert_eq!(valid.len(), 1);
+        assert_eq!((valid[0].coordinate, valid[0].range), (k, [-0.6, 1.2]));
+        let (mut le, mut ae, mut ae_far) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let mut arms = vec![0.0; model.nq()];
+        for i in 0..=360 {
+            let mut q = model.default_q();
+            q[k] = -0.6 + 1.8 * i as f64 / 360.0;
+            let sq = source_q(&model, &q, &[("lumbar", lumbar)], &src.osim);
+            let l = model.muscle_moment_arms(m, &q, &mut arms);
+            le = le.max((l - s.length(&src.osim, &sq)).abs());
+            let d = q[k] - switch;
+            // One-sided differences next to the switch (not across it).
+            let side = if d.abs() < 1e-5 { d.signum() as i32 } else { 0 };
+            let e = (arms[k] - source_arm(&src, s, &sq, &coord, side)).abs();
+            ae = ae.max(e);
+            if d.abs() > 0.1 {
+                ae_far = ae_far.max(e);
+            }
+        }
+        // The jump of the source's moment arm at the switch.
         let mut q = model.default_q();
-        q[k] = -1.0 + 3.094 * i as f64 / 100.0;
+        q[k] = switch;
         let sq = source_q(&model, &q, &[("lumbar", lumbar)], &src.osim);
-        let e = (model.muscle_length(m, &q) - s.length(&src.osim, &sq)).abs();
-        if q[k] <= limit {
-            inside = inside.max(e);
-        } else if q[k] <= 1.17 {
-            near = near.max(e);
-        } else {
-            outside = outside.max(e);
-        }
+        let mut above = sq.clone();
+        above.insert(coord.clone(), switch + 2e-6);
+        let jump = source_arm(&src, s, &above, &coord, 1) - source_arm(&src, s, &sq, &coord, -1);
+        // At 1.2 rad.
+        q[k] = 1.2;
+        let sq = source_q(&model, &q, &[("lumbar", lumbar)], &src.osim);
+        model.muscle_moment_arms(m, &q, &mut arms);
+        let r_src = source_arm(&src, s, &sq, &coord, 0);
+        eprintln!(
+            "{name}: length {:.4} mm, moment arm {:.3} mm ({:.3} mm away from the switch; \
+             source jump {:.3} mm); at 1.2 rad {:.2} mm vs source {:.2} mm",
+            le * 1e3,
+            ae * 1e3,
+            ae_far * 1e3,
+            jump * 1e3,
+            arms[k] * 1e3,
+            r_src * 1e3
+        );
+        assert!(le < 0.04e-3, "{name}: length error {le:e}");
+        assert!(ae < 1.3e-3, "{name}: moment-arm error {ae:e}");
+        assert!(ae_far < 0.7e-3, "{name}: moment-arm error {ae_far:e}");
+        assert!((jump - 0.83e-3).abs() < 0.1e-3, "{name}: jump {jump:e}");
+        assert!((r_src - 0.0421).abs() < 0.5e-3, "{r_src}");
+        assert!(
+            (arms[k] - r_src).abs() < 0.5e-3,
+            "{name}: {} vs {r_src}",
+            arms[k]
+        );
     }
-    eprintln!("iliopsoas: inside {inside:e} m, to 1.17 rad {near:e} m, beyond {outside:e} m");
-    assert!(inside < 1e-12);
-    assert!(near < 4.4e-3, "{near:e}");
-    assert!(outside > 0.04 && outside < 0.044, "{outside:e}");
-    // Fitted ranges are recorded with their errors.
-    for mm in &model.description().muscles {
-        if let PathDesc::Polynomial(p) = &mm.path {
-            let fit = p.fit.as_ref().expect("fitted paths record their fit");
-            assert!(
-                fit.max_length_error < 2.5e-4 && fit.max_moment_arm_error < 6e-3,
-                "{}",
-                mm.name
-            );
-        }
+}
+
+/// gait2d's fitted paths carry their fit ranges as valid ranges, and extrapolate badly outside
+/// them (why problems keep coordinates inside): vasti's length is off by about 0.1 m at the
+/// -2.094 rad knee limit of the model file. `path_range_violation` names the first muscle whose
+/// range a pose leaves.
+#[test]
+fn gait2d_fitted_paths_carry_their_valid_ranges() {
+    let model = load("gait2d");
+    let src = source("gait2d", "2D_gait.osim", "2D_gait");
+    let lumbar = gait_lumbar(&model);
+    let mut fitted = 0;
+    for (mm, desc) in model.muscles().iter().zip(&model.description().muscles) {
+        let PathDesc::Polynomial(p) = &desc.path else {
+            assert!(mm.valid_ranges().is_empty(), "{}", mm.name);
+            continue;
+        };
+        fitted += 1;
+        let fit = p.fit.as_ref().expect("fitted paths record their fit");
+        assert!(
+            fit.max_length_error < 2.5e-4 && fit.max_moment_arm_error < 6e-3,
+            "{}",
+            mm.name
+        );
+        let ranges: Vec<(String, [f64; 2])> = mm
+            .valid_ranges()
+            .iter()
+            .map(|r| (model.coordinates()[r.coordinate].name.clone(), r.range))
+            .collect();
+        let expected: Vec<(String, [f64; 2])> = p
+            .coordinates
+            .iter()
+            .cloned()
+            .zip(fit.ranges.iter().copied())
+            .collect();
+        assert_eq!(ranges, expected, "{}", mm.name);
     }
+    assert_eq!(fitted, 8);
+    let mut q = model.default_q();
+    assert_eq!(model.path_range_violation(&q), None);
+    let knee = model.coordinate_index("knee_angle_r").unwrap();
+    q[knee] = -2.094;
+    let v = model
+        .path_range_violation(&q)
+        .expect("outside the knee fit range");
+    assert_eq!(
+        (v.muscle.as_str(), v.coordinate.as_str(), v.range, v.value),
+        ("rect_fem_r", "knee_angle_r", [-1.4, 0.15], -2.094)
+    );
+    assert!(v.to_string().contains("rect_fem_r"), "{v}");
+    let m = model.muscle_index("vasti_r").unwrap();
+    let s = src.muscles.iter().find(|s| s.name == "vasti_r").unwrap();
+    let sq = source_q(&model, &q, &[("lumbar", lumbar)], &src.osim);
+    let e = (model.muscle_length(m, &q) - s.length(&src.osim, &sq)).abs();
+    eprintln!("vasti_r at knee -2.094 rad: length error {:.1} mm", e * 1e3);
+    assert!(e > 0.09 && e < 0.11, "{e:e}");
 }
 
 #[test]

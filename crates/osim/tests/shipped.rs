@@ -308,14 +308,12 @@ fn gait2d_import_reproduces_the_shipped_model() {
                 assert_eq!(m.path_kind(), PathKind::ViaPoints);
                 assert!(le < 1e-12 && ae < 1e-10, "{}: {le:e} {ae:e}", m.name);
             }
-            // Both fitted to the same geometry over the same ranges: within the two fit errors.
-            "rect_fem" | "vasti" | "gastroc" => {
+            // Both fitted to the same geometry over the same ranges: within the two fit errors
+            // (iliopsoas: the source's conditional point dropped above 0.785 rad in both).
+            "rect_fem" | "vasti" | "gastroc" | "iliopsoas" => {
                 assert_eq!(m.path_kind(), PathKind::Polynomial);
                 assert!(le < 0.35e-3 && ae < 6e-3, "{}: {le:e} {ae:e}", m.name);
             }
-            // The shipped path keeps the conditional point for all hip angles; the import fits
-            // the source's path, which drops it above 0.785 rad: compared below.
-            "iliopsoas" => assert_eq!(m.path_kind(), PathKind::Polynomial),
             other => panic!("unexpected muscle {other}"),
         }
     }
@@ -323,21 +321,15 @@ fn gait2d_import_reproduces_the_shipped_model() {
         "imported vs shipped gait2d (max length, moment-arm difference):\n{}",
         table_out.join("\n")
     );
-    // Iliopsoas: equal to the shipped via-point path (within the fit error) where the
-    // conditional point is active; the shipped path is wrong above 0.785 rad.
+    // Iliopsoas above the conditional point's switch at 0.785 rad, finely: within the sum of
+    // the two fits' length errors (0.097 mm degree 3 imported, 0.028 mm degree 7 shipped).
     for side in ["r", "l"] {
         let n = format!("hip_flexion_{side}");
-        let below = poses(&model, &[&n], &[[-0.6, 0.785]], 40);
-        let (le, ae) = compare(&model, &ship, &format!("iliopsoas_{side}"), &below);
+        let above = poses(&model, &[&n], &[[0.785, 1.2]], 40);
+        let (le, ae) = compare(&model, &ship, &format!("iliopsoas_{side}"), &above);
         assert!(
-            le < 0.1e-3 && ae < 4e-3,
-            "iliopsoas_{side} below 0.785: {le:e} {ae:e}"
-        );
-        let above = poses(&model, &[&n], &[[0.9, 1.2]], 10);
-        let (le, _) = compare(&model, &ship, &format!("iliopsoas_{side}"), &above);
-        assert!(
-            le > 1e-3,
-            "iliopsoas_{side} above 0.785 should differ from the shipped path"
+            le < 0.13e-3 && ae < 2e-3,
+            "iliopsoas_{side} above 0.785: {le:e} {ae:e}"
         );
     }
     // The importer's own comparison with the source geometry: 12 via-point muscles exact, the

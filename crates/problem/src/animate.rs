@@ -397,7 +397,7 @@ mod tests {
         assert_eq!(scene.ground, 0.0);
         assert!((scene.weight - model.total_mass() * 9.80665).abs() < 1e-9);
         assert_eq!(scene.muscles.len() + scene.undrawn_muscles.len(), 18);
-        assert_eq!(scene.undrawn_muscles.len(), 6, "the polynomial paths");
+        assert_eq!(scene.undrawn_muscles.len(), 8, "the polynomial paths");
         assert!(
             f.muscles.iter().all(|(_, a)| a.is_nan()),
             "no activation states"
