@@ -16,6 +16,13 @@ use hilltop_problem::solve::{self, RunResult};
 
 use crate::cli::{AnimateArgs, CheckArgs, Cli, Command, CurvesArgs, SimulateArgs, SolveArgs};
 
+/// The loader's warnings (`Problem::warnings`), on stderr.
+fn print_warnings(p: &Problem) {
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -37,6 +44,7 @@ pub fn run(cli: Cli) -> Result<()> {
 /// `hilltop check`: load, transcribe, print the summary.
 fn check(args: CheckArgs) -> Result<()> {
     let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    print_warnings(&p);
     // Before the real transcription, which is what would not fit.
     let limit = memory_limit(args.memory_limit);
     let est = hilltop_problem::memory::check_limit(&p, &limit)?;
@@ -69,6 +77,7 @@ fn memory_limit(gib: Option<f64>) -> hilltop_problem::memory::MemoryLimit {
 fn solve(args: SolveArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let p = hilltop_problem::load(&args.file).map_err(Failure::from)?;
+    print_warnings(&p);
     let guess = match &args.guess {
         Some(g) => Some(solve::read_guess_file(g)?),
         None => None,
@@ -343,7 +352,13 @@ fn simulate(args: &SimulateArgs) -> Result<()> {
         PathBuf::from(d)
     });
     check_out(&dir)?;
+    print_warnings(&p);
     let run = simulate::run(&p, &opts)?;
+    if let Some((t, v)) = &run.path_range {
+        eprintln!(
+            "WARNING: at t = {t} s the simulation leaves a fitted path's valid range: {v}; muscle lengths and moment arms there are extrapolated"
+        );
+    }
     if let Some(status) = run.unconverged_source() {
         eprintln!(
             "WARNING: the source solution {} is marked `{status}`, not `converged`: its controls are the solver's last iterate, not an optimum",

@@ -104,6 +104,9 @@ pub struct Problem {
     pub grf_reference: Option<grf::GrfReference>,
     /// Thresholds of the re-simulation check (`[resimulation]`).
     pub resimulation: simulate::ResimulationThresholds,
+    /// What the loader changed and the user should know (coordinate bounds tightened to the
+    /// ranges where fitted muscle paths are valid); `check`, `solve` and `simulate` print them.
+    pub warnings: Vec<String>,
 }
 
 /// One pattern of the problem file and the names it matched.

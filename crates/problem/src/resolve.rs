@@ -189,6 +189,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
     }
     let nphase = file.phase.0.len();
     let mut phases: Vec<PhaseSpec> = Vec::new();
+    let mut warnings = Vec::new();
     for (i, ph) in file.phase.0.iter().enumerate() {
         let p = cx.phase_path(i);
         let pname = ph.name.clone().unwrap_or_else(|| {
@@ -256,6 +257,16 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
                 VarRef::Control(j) => control_bounds[j] = b,
             }
         }
+        path_range_bounds(
+            &cx,
+            &p.join("bounds"),
+            &ph.bounds,
+            &pname,
+            &model.body,
+            &state_names,
+            &mut state_bounds,
+            &mut warnings,
+        )?;
         // boundary values
         let mut ends = Vec::new();
         for key in ["start", "end"] {
@@ -1078,6 +1089,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         },
         grf_reference,
         resimulation: file.resimulation,
+        warnings,
     })
 }
 
@@ -1443,6 +1455,92 @@ fn unknown_var(name: &str, vars: &Vars, states_only: bool) -> String {
     }
     s.push(')');
     s
+}
+
+/// Tightens the path bounds of coordinates to the ranges where the model's fitted muscle paths
+/// are valid ([`hilltop_body::Muscle::valid_ranges`]), with one warning per tightened
+/// coordinate; bounds that miss such a range entirely are an error naming the muscle, the
+/// coordinate, the range and the bounds.
+#[allow(clippy::too_many_arguments)]
+fn path_range_bounds<V>(
+    cx: &Ctx,
+    p: &KeyPath,
+    map: &BTreeMap<String, V>,
+    phase: &str,
+    body: &hilltop_body::Model,
+    state_names: &[String],
+    state_bounds: &mut [Bounds],
+    warnings: &mut Vec<String>,
+) -> R<()> {
+    for (k, c) in body.coordinates().iter().enumerate() {
+        let Some(i) = state_names.iter().position(|n| *n == c.name) else {
+            continue;
+        };
+        let b = state_bounds[i];
+        let key = map_key_for(map, &c.name);
+        let given = match &key {
+            Some(key) if *key == c.name => format!("bounds [{}, {}]", b.lower, b.upper),
+            Some(key) => format!("bounds [{}, {}] (from `{key}`)", b.lower, b.upper),
+            None => format!(
+                "bounds [{}, {}] (the model's coordinate range)",
+                b.lower, b.upper
+            ),
+        };
+        let mut t = b;
+        let mut cut = Vec::new();
+        for m in body.muscles() {
+            for r in m.valid_ranges().iter().filter(|r| r.coordinate == k) {
+                let valid = Bounds::new(r.range[0], r.range[1]);
+                if !b.intersect(&valid).is_valid() {
+                    let at = key
+                        .as_ref()
+                        .map_or_else(|| p.clone(), |key| p.join(key.as_str()));
+                    return Err(cx.err(
+                        &at,
+                        format!(
+                            "{given} of `{}` lie outside [{}, {}], where muscle `{}`'s fitted \
+                             path is valid (its `[muscle.path.fit] ranges`): bound the \
+                             coordinate inside that range",
+                            c.name, r.range[0], r.range[1], m.name
+                        ),
+                    ));
+                }
+                if valid.lower > b.lower || valid.upper < b.upper {
+                    cut.push(m.name.as_str());
+                    t = t.intersect(&valid);
+                }
+            }
+        }
+        if !t.is_valid() {
+            let at = key
+                .as_ref()
+                .map_or_else(|| p.clone(), |key| p.join(key.as_str()));
+            return Err(cx.err(
+                &at,
+                format!(
+                    "the fitted paths of {} are valid for `{}` in ranges that do not overlap: \
+                     no bound of the coordinate keeps them all valid",
+                    cut.join(", "),
+                    c.name
+                ),
+            ));
+        }
+        if !cut.is_empty() {
+            warnings.push(format!(
+                "phase `{phase}`: {given} of `{}` tightened to [{}, {}], where the fitted \
+                 path{} of {} {} valid (`[muscle.path.fit] ranges`; they extrapolate badly \
+                 outside)",
+                c.name,
+                t.lower,
+                t.upper,
+                if cut.len() == 1 { "" } else { "s" },
+                cut.join(", "),
+                if cut.len() == 1 { "is" } else { "are" },
+            ));
+            state_bounds[i] = t;
+        }
+    }
+    Ok(())
 }
 
 /// The key of `map` that sets `name` (exact key first, then the first matching pattern).

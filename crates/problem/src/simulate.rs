@@ -480,6 +480,9 @@ pub struct SimulateRun {
     /// For `--from-solution`: the solution's `hilltop_status` header (`converged`, `failed`,
     /// `interrupted`; `None` when absent or for a controls table).
     pub source_status: Option<String>,
+    /// The first output time \[s\] at which the trajectory leaves a fitted muscle path's
+    /// valid range, and where (the CLI warns: the path extrapolates there).
+    pub path_range: Option<(f64, hilltop_body::PathRangeViolation)>,
 }
 
 impl SimulateRun {
@@ -624,6 +627,12 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
         &times,
     )
     .map_err(|e| input(&controls_file, format!("cannot simulate: {e}")))?;
+    let nq = model.body().nq();
+    let path_range = result
+        .times
+        .iter()
+        .zip(&result.states)
+        .find_map(|(&t, x)| model.body().path_range_violation(&x[..nq]).map(|v| (t, v)));
     Ok(SimulateRun {
         model,
         result,
@@ -636,6 +645,7 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
         t_end,
         wall: start.elapsed(),
         source_status,
+        path_range,
     })
 }
 
