@@ -105,7 +105,7 @@ fn scoped_pattern_matches_only_its_kind_and_check_lists_it() {
         p.warnings[0].starts_with(
             "phase `right`: bounds [-1.047197551196598, 2.094395102393195] (the model's \
              coordinate range) of `hip_flexion_r` tightened to [-0.6, 1.2], where the fitted \
-             paths of iliopsoas_r, rect_fem_r are valid"
+             paths of `iliopsoas_r`, `rect_fem_r` are valid"
         ),
         "{}",
         p.warnings[0]

@@ -29,8 +29,8 @@ fn problem(dir: &Path, bounds: &str) -> std::path::PathBuf {
 }
 
 const WARNING: &str = "warning: phase `hanging_mass`: bounds [0.2, 0.4] of `y` tightened to \
-                       [0.25, 0.35], where the fitted path of muscle is valid (`[muscle.path.fit] \
-                       ranges`; they extrapolate badly outside)\n";
+                       [0.25, 0.35], where the fitted path of `muscle` is valid (`[muscle.path.fit] \
+                       ranges`; fitted paths extrapolate badly outside)\n";
 
 #[test]
 fn wider_bounds_are_tightened_with_a_warning() {

@@ -1506,7 +1506,7 @@ fn path_range_bounds<V>(
                     ));
                 }
                 if valid.lower > b.lower || valid.upper < b.upper {
-                    cut.push(m.name.as_str());
+                    cut.push(format!("`{}`", m.name));
                     t = t.intersect(&valid);
                 }
             }
@@ -1528,7 +1528,7 @@ fn path_range_bounds<V>(
         if !cut.is_empty() {
             warnings.push(format!(
                 "phase `{phase}`: {given} of `{}` tightened to [{}, {}], where the fitted \
-                 path{} of {} {} valid (`[muscle.path.fit] ranges`; they extrapolate badly \
+                 path{} of {} {} valid (`[muscle.path.fit] ranges`; fitted paths extrapolate badly \
                  outside)",
                 c.name,
                 t.lower,
