@@ -1,8 +1,9 @@
 //! Fitted muscle paths are valid only inside their fit ranges (`[muscle.path.fit] ranges`):
 //! problem bounds wider than a range are tightened to it with a warning (`check`, `solve`,
 //! `simulate` print it), bounds that miss it are an input error naming the muscle, coordinate,
-//! range and bounds, and a forward simulation that leaves it warns. The model: the hanging mass
-//! of issue 4 whose path `L_m = y` carries a fit range y in [0.25, 0.35] m.
+//! range and bounds (or the muscles whose ranges do not overlap), and a forward simulation that
+//! leaves it warns. The model: the hanging mass of issue 4 whose path `L_m = y` carries a fit
+//! range y in [0.25, 0.35] m.
 
 use std::path::Path;
 
@@ -78,6 +79,22 @@ fn bounds_outside_the_range_are_an_input_error() {
     let (code, _, err) = hilltop(&["check", p.to_str().unwrap()], dir.path());
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("p.toml:27:"), "{err}");
+    // Two paths valid in ranges that do not overlap: no bound keeps both valid.
+    let p = problem(dir.path(), "y = [0.2, 0.4]");
+    let model = std::fs::read_to_string(dir.path().join("model.toml")).unwrap();
+    let second = model[model.find("[[muscle]]").unwrap()..]
+        .replace("name = \"muscle\"", "name = \"other\"")
+        .replace("[[0.25, 0.35]]", "[[0.36, 0.4]]");
+    std::fs::write(dir.path().join("model.toml"), format!("{model}\n{second}")).unwrap();
+    let e = hilltop_problem::load(&p).unwrap_err();
+    assert_eq!(
+        (e.field.as_str(), e.message.as_str()),
+        (
+            "phase[0].bounds.y",
+            "the fitted paths of `muscle`, `other` are valid for `y` in ranges that do not \
+             overlap: no bound of the coordinate keeps them all valid"
+        )
+    );
     // A start value outside the tightened bounds is refused as outside the bounds.
     let p = problem(dir.path(), "y = [0.2, 0.4]");
     let text = std::fs::read_to_string(&p)
