@@ -31,6 +31,9 @@ fn coordinate(j: &osim::OsimJoint, name: &str) -> CoordinateDesc {
     let (n, d, r) = j.coordinates.iter().find(|c| c.0 == name).unwrap();
     CoordinateDesc {
         name: n.clone(),
+        // The source's joint: solution.sto labels load onto the .osim (joint names differ,
+        // e.g. gait2d's `ground_pelvis` is the source's `groundPelvis`).
+        opensim_path: Some(format!("/jointset/{}/{n}", j.name)),
         default: *d,
         range: Some(*r),
         speed_range: None,

@@ -183,6 +183,12 @@ fn is_zero(x: &f64) -> bool {
 pub struct CoordinateDesc {
     /// Unique name (matched against reference data columns).
     pub name: String,
+    /// The coordinate's path in the OpenSim model it comes from,
+    /// `/jointset/<joint>/<coordinate>`: `solution.sto` labels its columns `<path>/value` and
+    /// `<path>/speed`, so they load onto that model. Absent: `/jointset/<joint>/<name>` with
+    /// this model's joint name. `hilltop import` writes it for every coordinate it keeps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opensim_path: Option<String>,
     /// Default value [rad or m].
     #[serde(default)]
     pub default: f64,

@@ -65,6 +65,10 @@ pub struct Coordinate {
     pub joint: usize,
     /// Name of the joint that owns the coordinate.
     pub joint_name: String,
+    /// OpenSim path of the coordinate (`/jointset/<joint>/<coordinate>`): the model file's
+    /// `opensim_path`, else `/jointset/<joint_name>/<name>`. Storage-file labels are
+    /// `<opensim_path>/value` and `<opensim_path>/speed`.
+    pub opensim_path: String,
 }
 
 /// Plain muscle parameters, as in the model file (see [`MuscleDesc`] for units).
@@ -274,6 +278,10 @@ impl Model {
                     rotational: matches!(m, DofMotion::Rotation),
                     joint: ji,
                     joint_name: j.name.clone(),
+                    opensim_path: c
+                        .opensim_path
+                        .clone()
+                        .unwrap_or_else(|| format!("/jointset/{}/{}", j.name, c.name)),
                 });
                 dof_parent.push(prev);
                 prev = Some(coordinates.len() - 1);

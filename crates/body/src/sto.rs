@@ -149,8 +149,9 @@ impl StoTable {
         self.column("time")
     }
 
-    /// Maps columns onto the model's coordinates. A label matches coordinate `c` if it is `c`
-    /// or a path ending in `/c/value` (OpenSim state names; `/speed` columns are skipped).
+    /// Maps columns onto the model's coordinates. A label matches coordinate `c` if it is `c`,
+    /// `<opensim_path of c>/value` or a path ending in `/c/value` (OpenSim state names; `/speed`
+    /// columns are skipped).
     /// Rotational values are converted to radians when the file is `inDegrees=yes`.
     pub fn coordinate_trajectory(&self, model: &Model) -> Result<CoordinateTrajectory, StoError> {
         let time = self.time()?;
@@ -170,8 +171,15 @@ impl StoTable {
             if label == "time" {
                 continue;
             }
+            let by_path = label.strip_suffix("/value").and_then(|p| {
+                model
+                    .coordinates()
+                    .iter()
+                    .find(|c| c.opensim_path == p)
+                    .map(|c| c.name.as_str())
+            });
             let name = match label.strip_suffix("/value") {
-                Some(p) => p.rsplit('/').next().unwrap_or(p),
+                Some(p) => by_path.unwrap_or_else(|| p.rsplit('/').next().unwrap_or(p)),
                 None if label.ends_with("/speed") => {
                     unused.push(label.clone());
                     continue;

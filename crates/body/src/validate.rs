@@ -45,6 +45,24 @@ fn unique<'a>(
     Ok(set)
 }
 
+/// An OpenSim coordinate path: `/jointset/<joint>/<coordinate>`, names without whitespace
+/// (storage-file labels are tab-separated) and without `/`.
+fn check_opensim_path(what: &str, path: &str) -> Result<(), ModelError> {
+    let segs: Vec<&str> = path.split('/').collect();
+    let ok = matches!(segs.as_slice(), ["", "jointset", j, c]
+        if [j, c].iter().all(|s| !s.is_empty() && !s.chars().any(char::is_whitespace)));
+    if ok {
+        Ok(())
+    } else {
+        Err(ModelError::invalid(
+            what,
+            format!("`{path}`"),
+            "an OpenSim coordinate path `/jointset/<joint>/<coordinate>` (names without \
+             spaces)",
+        ))
+    }
+}
+
 fn known_list<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
     let v: Vec<&str> = names.into_iter().collect();
     if v.is_empty() {
@@ -76,6 +94,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
     // Joints and the tree.
     unique("joint", d.joints.iter().map(|j| j.name.as_str()))?;
     let mut coord_names: Vec<&str> = Vec::new();
+    let mut opensim_paths: HashMap<String, &str> = HashMap::new();
     let mut placed: HashSet<&str> = HashSet::new();
     for j in &d.joints {
         let w = |f: &str| format!("joint `{}`: {f}", j.name);
@@ -181,6 +200,22 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                     wc("speed_range"),
                     format!("[{lo}, {hi}]"),
                     "[min, max] with min <= max",
+                ));
+            }
+            // Storage-file labels come from these paths: one per coordinate (an absent path
+            // is `/jointset/<joint>/<name>`).
+            if let Some(path) = &c.opensim_path {
+                check_opensim_path(&wc("opensim_path"), path)?;
+            }
+            let path = c
+                .opensim_path
+                .clone()
+                .unwrap_or_else(|| format!("/jointset/{}/{}", j.name, c.name));
+            if let Some(other) = opensim_paths.insert(path.clone(), c.name.as_str()) {
+                return Err(ModelError::invalid(
+                    wc("opensim_path"),
+                    format!("`{path}`"),
+                    format!("a path no other coordinate has (coordinate `{other}` has it)"),
                 ));
             }
             coord_names.push(c.name.as_str());

@@ -390,3 +390,62 @@ name = "theta"
         .coordinate_trajectory(&model);
     assert!(e.is_err(), "non-increasing time is rejected");
 }
+
+/// `opensim_path`: the OpenSim path of a coordinate (storage-file labels), default
+/// `/jointset/<joint>/<coordinate>`; checked for its form and uniqueness (also against the
+/// default path of another coordinate); a storage column `<opensim_path>/value` maps onto it.
+#[test]
+fn opensim_paths_default_validate_and_map_columns() {
+    let m = Model::from_toml_str(BASE).unwrap();
+    assert_eq!(m.coordinates()[0].opensim_path, "/jointset/j1/q1");
+    let named = BASE.replacen(
+        "name = \"q1\"\n",
+        "name = \"q1\"\nopensim_path = \"/jointset/shoulder/elevation\"\n",
+        1,
+    );
+    let m = Model::from_toml_str(&named).unwrap();
+    assert_eq!(
+        m.coordinates()[0].opensim_path,
+        "/jointset/shoulder/elevation"
+    );
+    assert_eq!(m.coordinates()[1].opensim_path, "/jointset/j2/q2");
+    // written back only where given
+    let toml = m.description().to_toml_readable().unwrap();
+    assert_eq!(toml.matches("opensim_path").count(), 1, "{toml}");
+    let text = "m\nversion=1\nnRows=1\nnColumns=2\ninDegrees=no\nendheader\ntime\t/jointset/shoulder/elevation/value\n0\t0.5\n";
+    let traj = StoTable::parse(text)
+        .unwrap()
+        .coordinate_trajectory(&m)
+        .unwrap();
+    assert_eq!(traj.values[0], Some(vec![0.5]));
+
+    for (path, found) in [
+        ("/jointset/j1", "`/jointset/j1`"),
+        ("jointset/j1/q1", "`jointset/j1/q1`"),
+        ("/forceset/j1/q1", "`/forceset/j1/q1`"),
+        ("/jointset/j 1/q1", "`/jointset/j 1/q1`"),
+    ] {
+        let bad = BASE.replacen(
+            "name = \"q1\"\n",
+            &format!("name = \"q1\"\nopensim_path = \"{path}\"\n"),
+            1,
+        );
+        assert_eq!(
+            err(&bad),
+            format!(
+                "coordinate `q1`: opensim_path: found {found}, expected an OpenSim coordinate \
+                 path `/jointset/<joint>/<coordinate>` (names without spaces)"
+            )
+        );
+    }
+    let taken = BASE.replacen(
+        "name = \"q1\"\n",
+        "name = \"q1\"\nopensim_path = \"/jointset/j2/q2\"\n",
+        1,
+    );
+    assert_eq!(
+        err(&taken),
+        "coordinate `q2`: opensim_path: found `/jointset/j2/q2`, expected a path no other \
+         coordinate has (coordinate `q1` has it)"
+    );
+}

@@ -282,6 +282,10 @@ pub fn build(
             let r = range_of(c);
             CoordinateDesc {
                 name: src.coords[c].name.clone(),
+                opensim_path: Some(format!(
+                    "/jointset/{}/{}",
+                    src.joints[src.coords[c].joint].name, src.coords[c].name
+                )),
                 default: q0[c],
                 range: (r[0] > -NO_RANGE && r[1] < NO_RANGE).then_some(r),
                 speed_range: None,
