@@ -81,6 +81,14 @@ fn fixture(dir: &Path) {
     let no_tau = pendulum.replacen("ft = 0.5", "ft = 0.5\ntau_act = 0.0", 1);
     assert_ne!(no_tau, pendulum);
     std::fs::write(dir.join("models/no_tau.toml"), no_tau).unwrap();
+    // A coordinate path that is not an OpenSim coordinate path (the .sto labels come from it).
+    let bad_path = pendulum.replacen(
+        "name = \"q\"\n",
+        "name = \"q\"\nopensim_path = \"/hinge/q\"\n",
+        1,
+    );
+    assert_ne!(bad_path, pendulum);
+    std::fs::write(dir.join("models/bad_path.toml"), bad_path).unwrap();
     // A storage file in degrees (issue 13, finding 7: tracked under `degrees = false`).
     std::fs::write(
         dir.join("degrees.sto"),
@@ -371,6 +379,11 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "zero optimal fiber length in the model file",
             BASE.replace("models/pendulum.toml", "models/no_fiber.toml"),
             "error: models/no_fiber.toml:33:9: `muscle[0].l_opt`: muscle `muscle1`: l_opt [m]: found 0, expected > 0",
+        ),
+        (
+            "a coordinate's opensim_path not of the form /jointset/<joint>/<coordinate>",
+            BASE.replace("models/pendulum.toml", "models/bad_path.toml"),
+            "error: models/bad_path.toml:26:16: `joint[0].coordinate[0].opensim_path`: coordinate `q`: opensim_path: found `/hinge/q`, expected an OpenSim coordinate path `/jointset/<joint>/<coordinate>` (names without spaces)",
         ),
         (
             "zero activation time constant in the model file",

@@ -54,7 +54,8 @@ impl ResolvedModel {
             .map(|a| a.name.clone())
             .collect()
     }
-    /// The joint that owns coordinate `k` (for OpenSim labels).
+    /// The joint that owns coordinate `k` (this model's name; storage-file labels use the
+    /// coordinate's `opensim_path`).
     pub fn joint_of(&self, k: usize) -> &str {
         &self.body.coordinates()[k].joint_name
     }

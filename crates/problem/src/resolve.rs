@@ -155,7 +155,7 @@ pub fn resolve(text: &str, name: &str, dir: &Path) -> R<Problem> {
         .body
         .coordinates()
         .iter()
-        .map(|c| (c.name.clone(), c.joint_name.clone(), c.rotational))
+        .map(|c| (c.name.clone(), c.opensim_path.clone(), c.rotational))
         .collect();
     let labels = Labels::new(&state_names, &control_names, &coord_info, &muscles);
     let state_kinds: Vec<Kind> = state_names
@@ -1805,15 +1805,16 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
             _ => None,
         };
         match (at, &model_text) {
-            (Some((kind, i, field)), Some((mname, mtext))) => Source {
+            (Some(kp), Some((mname, mtext))) => Source {
                 name: mname,
                 text: mtext,
             }
-            .at_path(&key_path![kind, i, field.as_str()], e.to_string()),
-            (Some((kind, i, field)), None) => cx.err(
-                &key_path!["model", "inline", kind, i, field.as_str()],
-                format!("{what}: {e}"),
-            ),
+            .at_path(&kp, e.to_string()),
+            (Some(kp), None) => {
+                let mut full = key_path!["model", "inline"];
+                full.0.extend(kp.0);
+                cx.err(&full, format!("{what}: {e}"))
+            }
             (None, _) => cx.err(&where_, format!("{what}: {e}")),
         }
     })?;
@@ -1962,17 +1963,31 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
 
 /// The model-file entry a `ModelError::Invalid` names (`body `thigh`: mass [kg]` ->
 /// `("body", index of thigh, "mass")`).
-fn model_field(d: &ModelDescription, what: &str) -> Option<(&'static str, usize, String)> {
+fn model_field(d: &ModelDescription, what: &str) -> Option<KeyPath> {
     let (kind, rest) = what.split_once(" `")?;
     let (name, rest) = rest.split_once("`: ")?;
-    let field = rest.split_whitespace().next()?.to_string();
-    let (key, i) = match kind {
-        "body" => ("body", d.bodies.iter().position(|b| b.name == name)?),
-        "joint" => ("joint", d.joints.iter().position(|j| j.name == name)?),
-        "muscle" => ("muscle", d.muscles.iter().position(|m| m.name == name)?),
+    let field = rest.split_whitespace().next()?;
+    Some(match kind {
+        "body" => key_path!["body", d.bodies.iter().position(|b| b.name == name)?, field],
+        "joint" => key_path![
+            "joint",
+            d.joints.iter().position(|j| j.name == name)?,
+            field
+        ],
+        "muscle" => key_path![
+            "muscle",
+            d.muscles.iter().position(|m| m.name == name)?,
+            field
+        ],
+        "coordinate" => {
+            let (j, c) = d.joints.iter().enumerate().find_map(|(j, jd)| {
+                let c = jd.coordinates.iter().position(|c| c.name == name)?;
+                Some((j, c))
+            })?;
+            key_path!["joint", j, "coordinate", c, field]
+        }
         _ => return None,
-    };
-    Some((key, i, field))
+    })
 }
 
 /// A library entry by qualified name (`gait10dof18musc/soleus_r`) or unambiguous muscle name.

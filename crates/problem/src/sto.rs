@@ -7,13 +7,18 @@
 //!
 //! | variable | label |
 //! |---|---|
-//! | coordinate `q` of joint `j` [rad or m] | `/jointset/j/q/value` |
-//! | its speed `q_dot` | `/jointset/j/q/speed` |
+//! | coordinate `q` [rad or m] | `<path>/value` |
+//! | its speed `q_dot` | `<path>/speed` |
 //! | muscle `m` activation `m_a` | `/forceset/m/activation` |
 //! | normalized fiber length `m_l` = L_CC / L_o | `/forceset/m/normalized_fiber_length` |
 //! | excitation `m_e` | `/forceset/m` |
 //! | actuator `u` control | `/forceset/u` |
 //! | derivative of a state as the scheme sees it | `<state label>/derivative` |
+//!
+//! `<path>` is the coordinate's OpenSim path, `/jointset/<joint>/<coordinate>` (the model file's
+//! `opensim_path`, else this model's joint name), so the columns load onto the source model.
+//! The reader ([`Labels::lookup`], [`read_trajectory`]) takes any joint path before
+//! `/<coordinate>/value`: files written with Hilltop's own joint names still load.
 //!
 //! One row per mesh node. States are node values. Controls and derivatives live on the
 //! scheme's evaluation points: trapezoidal at the nodes (row k), backward Euler at nodes 1..N
@@ -52,6 +57,7 @@ pub struct Labels {
     /// Per state: is it a rotational coordinate or its speed (degree conversion).
     pub rotational: Vec<bool>,
     by_name: HashMap<String, VarRef>,
+    by_label: HashMap<String, VarRef>,
     muscles: Vec<String>,
     coordinates: Vec<String>,
 }
@@ -68,7 +74,8 @@ impl Labels {
     }
 
     /// Labels for states and controls named by hilltop-model's convention; `coordinates` are
-    /// `(name, joint, rotational)`, `muscles` the muscle names.
+    /// `(name, OpenSim path, rotational)` (the path `/jointset/<joint>/<name>` gives the labels
+    /// `<path>/value` and `<path>/speed`), `muscles` the muscle names.
     pub fn new(
         state_names: &[String],
         control_names: &[String],
@@ -80,12 +87,12 @@ impl Labels {
         for s in state_names {
             let mut label = s.clone();
             let mut rot = false;
-            for (c, j, r) in coordinates {
+            for (c, path, r) in coordinates {
                 if s == c {
-                    label = format!("/jointset/{j}/{c}/value");
+                    label = format!("{path}/value");
                     rot = *r;
                 } else if *s == format!("{c}_dot") {
-                    label = format!("/jointset/{j}/{c}/speed");
+                    label = format!("{path}/speed");
                     rot = *r;
                 }
             }
@@ -99,7 +106,7 @@ impl Labels {
             state_labels.push(label);
             rotational.push(rot);
         }
-        let control_labels = control_names
+        let control_labels: Vec<String> = control_names
             .iter()
             .map(|u| {
                 let m = u
@@ -115,6 +122,17 @@ impl Labels {
         for (j, n) in control_names.iter().enumerate() {
             by_name.insert(n.clone(), VarRef::Control(j));
         }
+        let by_label = state_labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.clone(), VarRef::State(i)))
+            .chain(
+                control_labels
+                    .iter()
+                    .enumerate()
+                    .map(|(j, l)| (l.clone(), VarRef::Control(j))),
+            )
+            .collect();
         Labels {
             state_names: state_names.to_vec(),
             control_names: control_names.to_vec(),
@@ -122,16 +140,19 @@ impl Labels {
             control_labels,
             rotational,
             by_name,
+            by_label,
             muscles: muscles.to_vec(),
             coordinates: coordinates.iter().map(|c| c.0.clone()).collect(),
         }
     }
 
-    /// The variable a column label refers to: a plain variable name, or an OpenSim label
-    /// (`.../<coordinate>/value` or `/speed` under any joint path, `/forceset/<muscle>/activation`,
-    /// `/forceset/<muscle>/normalized_fiber_length`, `/forceset/<muscle or actuator>`).
+    /// The variable a column label refers to: a plain variable name, a label this model
+    /// writes, or an OpenSim label (`.../<coordinate>/value` or `/speed` under any joint path,
+    /// e.g. Hilltop's own joint name of files written before `opensim_path`,
+    /// `/forceset/<muscle>/activation`, `/forceset/<muscle>/normalized_fiber_length`,
+    /// `/forceset/<muscle or actuator>`).
     pub fn lookup(&self, label: &str) -> Option<VarRef> {
-        if let Some(v) = self.by_name.get(label) {
+        if let Some(v) = self.by_name.get(label).or_else(|| self.by_label.get(label)) {
             return Some(*v);
         }
         let segs: Vec<&str> = label.trim_start_matches('/').split('/').collect();
@@ -434,20 +455,28 @@ pub fn read_trajectory(t: &DataTable, labels: &Labels) -> Option<Trajectory> {
     if t.time.len() != n + 1 || n == 0 || t.in_degrees {
         return None;
     }
-    let col = |label: &str| t.column(label);
     let ns = labels.state_names.len();
     let nc = labels.control_names.len();
-    let mut state_cols = Vec::with_capacity(ns);
-    let mut deriv_cols = Vec::with_capacity(ns);
-    for l in &labels.state_labels {
-        state_cols.push(col(l)?);
-        deriv_cols.push(col(&format!("{l}/derivative")));
+    // Columns by what they label (any label `lookup` accepts: a file with Hilltop's own joint
+    // names loads as one with the model's OpenSim paths); the first column of a variable wins.
+    let mut state_cols: Vec<Option<&[f64]>> = vec![None; ns];
+    let mut deriv_cols: Vec<Option<&[f64]>> = vec![None; ns];
+    let mut control_cols: Vec<Option<&[f64]>> = vec![None; nc];
+    for (l, c) in t.labels.iter().zip(&t.columns) {
+        let (target, derivative) = match l.strip_suffix("/derivative") {
+            Some(base) => (labels.lookup(base), true),
+            None => (labels.lookup(l), false),
+        };
+        let slot = match (target, derivative) {
+            (Some(VarRef::State(i)), false) => &mut state_cols[i],
+            (Some(VarRef::State(i)), true) => &mut deriv_cols[i],
+            (Some(VarRef::Control(j)), false) => &mut control_cols[j],
+            _ => continue,
+        };
+        slot.get_or_insert(c.as_slice());
     }
-    let control_cols: Vec<&[f64]> = labels
-        .control_labels
-        .iter()
-        .map(|l| col(l))
-        .collect::<Option<_>>()?;
+    let state_cols: Vec<&[f64]> = state_cols.into_iter().collect::<Option<_>>()?;
+    let control_cols: Vec<&[f64]> = control_cols.into_iter().collect::<Option<_>>()?;
     let points: Vec<usize> = match scheme {
         Scheme::Trapezoidal => (0..=n).collect(),
         _ => (1..=n).collect(),
@@ -486,7 +515,6 @@ pub fn read_trajectory(t: &DataTable, labels: &Labels) -> Option<Trajectory> {
             Some((name.to_string(), v.parse().ok()?))
         })
         .collect();
-    let _ = nc;
     Some(Trajectory {
         phase: t.header_value("hilltop_phase").unwrap_or("").to_string(),
         duration,
@@ -520,7 +548,12 @@ mod tests {
     fn labels() -> Labels {
         let s: Vec<String> = ["q", "q_dot", "m_a", "m_l"].map(String::from).to_vec();
         let c = vec!["m_e".to_string()];
-        Labels::new(&s, &c, &[("q".into(), "hinge".into(), true)], &["m".into()])
+        Labels::new(
+            &s,
+            &c,
+            &[("q".into(), "/jointset/hinge/q".into(), true)],
+            &["m".into()],
+        )
     }
 
     #[test]
