@@ -268,10 +268,10 @@ fn resume_from_a_converged_run_converges_at_once() {
     );
 }
 
-/// `--guess` says which values came from where: from a saved pendulum solution every value
-/// but the fiber lengths, which `fibers = "equilibrium"` replaces (finding 4 is open; see
-/// `build_guess_sources`); from a partial table one column, the rest from the rules. Reference:
-/// the pendulum's 6 states and 2 controls, `[guess]` of problems/pendulum.toml.
+/// `--guess` says which values came from where: from a saved pendulum solution every value,
+/// fiber lengths too (issue 13, finding 4: a table's values are never replaced, even under
+/// `fibers = "equilibrium"`); from a partial table one column, the rest from the rules.
+/// Reference: the pendulum's 6 states and 2 controls, `[guess]` of problems/pendulum.toml.
 #[test]
 fn guesses_say_where_their_values_came_from() {
     let tmp = tempfile::tempdir().unwrap();
@@ -295,15 +295,13 @@ fn guesses_say_where_their_values_came_from() {
     let (g, src) = build_guess_sources(&p, &ocp, Some(&table)).unwrap();
     let src = src.unwrap();
     assert!(src.complete && src.from_rules.is_empty(), "{src:?}");
-    assert_eq!(src.equilibrium, ["muscle1_l", "muscle2_l"]);
-    // the other values are the table's, exactly
+    assert!(src.equilibrium.is_empty(), "{src:?}");
+    // every value is the table's, exactly
     let saved = hilltop_problem::sto::read_trajectory(&table, &p.labels).unwrap();
-    assert_eq!(g[0].state("q"), saved.state("q"));
-    assert_eq!(g[0].control("muscle1_e"), saved.control("muscle1_e"));
+    assert_eq!(g[0], saved);
     assert_eq!(
         hilltop_problem::describe_guess("s.sto", &src),
-        "guess: 6 of 8 variables from s.sto (a complete Hilltop solution); fiber lengths from \
-         the equilibrium rule: muscle1_l, muscle2_l"
+        "guess: 8 of 8 variables from s.sto (a complete Hilltop solution)"
     );
     let csv = tmp.path().join("q.csv");
     std::fs::write(&csv, "time,q\n0,0\n0.3,0.2\n0.6,1\n").unwrap();
@@ -329,6 +327,79 @@ fn guesses_say_where_their_values_came_from() {
         )),
         "{out}"
     );
+}
+
+/// The iteration-0 row of an iteration table: (objective, inf_pr).
+fn first_row(out: &str) -> (f64, f64) {
+    let row = out
+        .lines()
+        .find(|l| l.split_whitespace().next() == Some("0"))
+        .unwrap_or_else(|| panic!("no iteration 0 in\n{out}"));
+    let v: Vec<f64> = row
+        .split_whitespace()
+        .skip(1)
+        .take(2)
+        .map(|x| x.parse().unwrap())
+        .collect();
+    (v[0], v[1])
+}
+
+/// Issue 13, finding 4: the pendulum re-solved with `--guess <its solution.sto>` starts from the
+/// solution itself: at iteration 0 its objective and constraint violation are the converged
+/// run's (1.79e-8; the equilibrium rule used to replace the table's fibers, a start at 2.29),
+/// the SQP estimates the multipliers and stops there with the same objective.
+#[test]
+fn a_saved_solution_as_guess_restarts_at_the_solution() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = root().join("problems/pendulum.toml");
+    let a = tmp.path().join("a");
+    let (code, _, table_a) = hilltop(
+        &["solve", f.to_str().unwrap(), "-o", a.to_str().unwrap()],
+        &root(),
+    );
+    assert_eq!(code, 0, "{table_a}");
+    let sto = a.join("solution.sto");
+    let (code, out_b, table_b) = hilltop(
+        &[
+            "solve",
+            f.to_str().unwrap(),
+            "--guess",
+            sto.to_str().unwrap(),
+            "-o",
+            tmp.path().join("b").to_str().unwrap(),
+        ],
+        &root(),
+    );
+    assert_eq!(code, 0, "{table_b}");
+    let summary = |d: &str| -> serde_json::Value {
+        serde_json::from_str(
+            &std::fs::read_to_string(tmp.path().join(d).join("summary.json")).unwrap(),
+        )
+        .unwrap()
+    };
+    let (sa, sb) = (summary("a"), summary("b"));
+    let violation = sa["max_constraint_violation"].as_f64().unwrap();
+    // the iteration table is on stderr
+    let (obj0, inf0) = first_row(&table_b);
+    assert!(
+        inf0 <= 1.5 * violation.max(1e-9) && inf0 < 1e-6,
+        "{inf0} vs {violation}\n{table_b}"
+    );
+    let objective = sa["objective"].as_f64().unwrap();
+    assert!(
+        (obj0 - objective).abs() <= 1e-7 * objective,
+        "{obj0} vs {objective}"
+    );
+    assert!(first_row(&table_a).1 > 1.0, "{table_a}");
+    assert!(
+        out_b.contains("converged after 0 SQP iterations"),
+        "{out_b}"
+    );
+    assert_eq!(sb["objective"], sa["objective"]);
+    assert!(out_b.contains(&format!(
+        "  guess: 8 of 8 variables from {} (a complete Hilltop solution)",
+        sto.display()
+    )));
 }
 
 /// The stage reached is restored: a two-stage hanging_mass (N = 20, then N = 50) resumed from

@@ -323,8 +323,8 @@ pub struct GuessSources {
     pub from_table: Vec<String>,
     /// State and control names filled by the problem's `[guess]` rules.
     pub from_rules: Vec<String>,
-    /// Fiber lengths set by the fiber-equilibrium rule (`fibers = "equilibrium"`), also where
-    /// the table has them (not in `from_table` then).
+    /// Fiber lengths the table lacks, set by the fiber-equilibrium rule (not in `from_rules`
+    /// then).
     pub equilibrium: Vec<String>,
 }
 
@@ -476,10 +476,10 @@ pub fn build_guess(
 }
 
 /// [`build_guess`] and, when a table was used, which variables came from it (the first
-/// phase's). With `fibers = "equilibrium"` the rule replaces every fiber length, also a table's
-/// (issue 13, finding 4, is open: from a saved solution the SQP then starts at the equilibrium
-/// fibers; without the rule, from the exact solution but without multipliers, it fails in
-/// restoration; `--resume` restores a run exactly).
+/// phase's). A table's values are never replaced (issue 13, finding 4): the fiber-equilibrium
+/// rule (`fibers = "equilibrium"`, or `"auto"` for fibers without a `[guess]` value) fills only
+/// the fiber lengths the table lacks, so a saved `solution.sto` restarts from the solution
+/// itself (the SQP estimates its multipliers and stops at iteration 0).
 pub fn build_guess_sources(
     p: &Problem,
     ocp: &Ocp,
@@ -491,20 +491,20 @@ pub fn build_guess_sources(
         .map(|pi| match file {
             Some(t) if t.time.len() >= 2 => {
                 let (mut g, mut src) = guess_from_table_sources(p, pi, t);
-                if p.guess.fiber_equilibrium {
-                    src.equilibrium = equilibrate_fibers(p, &mut g, None)?;
-                } else if !p.guess.default_fibers.is_empty() {
-                    // The default rule: fibers neither in the table nor given a value.
-                    let missing: Vec<String> = p
-                        .guess
+                // Fibers the table lacks: every one (`equilibrium`), or those without a value
+                // (`auto`, the default rule).
+                let missing: Vec<String> = if p.guess.fiber_equilibrium {
+                    src.from_rules.clone()
+                } else {
+                    p.guess
                         .default_fibers
                         .iter()
                         .filter(|n| src.from_rules.contains(n))
                         .cloned()
-                        .collect();
-                    if !missing.is_empty() {
-                        src.equilibrium = equilibrate_fibers(p, &mut g, Some(&missing))?;
-                    }
+                        .collect()
+                };
+                if !missing.is_empty() {
+                    src.equilibrium = equilibrate_fibers(p, &mut g, Some(&missing))?;
                 }
                 src.from_table.retain(|n| !src.equilibrium.contains(n));
                 src.from_rules.retain(|n| !src.equilibrium.contains(n));

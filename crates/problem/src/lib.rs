@@ -272,7 +272,8 @@ pub struct GuessSpec {
     pub end: Vec<Option<f64>>,
     /// Coordinate speeds take the coordinate's average rate.
     pub average_speeds: bool,
-    /// Every fiber length at static equilibrium (`fibers = "equilibrium"`).
+    /// Every fiber length at static equilibrium (`fibers = "equilibrium"`; of a file guess,
+    /// every one the file has no column for).
     pub fiber_equilibrium: bool,
     /// The fiber states the guess gives no value, put at static equilibrium by the default
     /// rule (`fibers = "auto"`; empty otherwise). A file guess equilibrates those of them the

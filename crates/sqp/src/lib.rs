@@ -58,7 +58,10 @@
 //!    `acceptable_tol`, or when the solve has to stop early at that level.
 //! 7. **Scaling** (optional, on by default): objective and each constraint are scaled so the
 //!    largest gradient entry at `x0` is at most 100 (IPOPT's gradient-based scaling). Without
-//!    starting multipliers, the equality multipliers start at their least-squares estimate.
+//!    starting multipliers, the equality multipliers start at their least-squares estimate; a
+//!    start that already meets the constraints to `tol` (a saved solution as the guess) also
+//!    gets bound multipliers from the stationarity residual, kept only if they pass the KKT
+//!    test (the solve then ends at iteration 0).
 //!
 //! ## Settings
 //! [`SqpSettings`] (`Default`, `serde(default)`, [`SqpSettings::validate`]): tolerances, limits,

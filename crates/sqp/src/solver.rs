@@ -740,6 +740,11 @@ impl<N: Nlp> SqpSolver<N> {
             }
         } else if self.hess.strategy != Strategy::GaussNewton {
             self.least_squares_multipliers(run);
+            // A start that already satisfies the constraints may be a solution (a saved
+            // solution as the guess): its multipliers are estimated before the first step.
+            if self.kkt(false).primal <= self.settings.tol {
+                self.certify_start(run);
+            }
         }
         run.info = IterationInfo {
             objective: f / self.sf,

@@ -1016,6 +1016,16 @@ impl<N: Nlp> SqpSolver<N> {
     /// multipliers absorb the rest), from one LDL' of `[I J_E'; J_E 0]`. Rejected (zeros kept)
     /// if `||lambda||_inf > 1e3` (IPOPT's `constr_mult_init_max`) or the solve is inaccurate.
     pub(crate) fn least_squares_multipliers(&mut self, run: &mut Run) {
+        self.least_squares_multipliers_with(run, |_, x, xl, xu| x <= xl || x >= xu);
+    }
+
+    /// [`Self::least_squares_multipliers`] with the variables left out of the fit (those
+    /// whose bound multipliers absorb their part) chosen by `at_bound(j, x_j, xl_j, xu_j)`.
+    fn least_squares_multipliers_with(
+        &mut self,
+        run: &mut Run,
+        at_bound: impl Fn(usize, f64, f64, f64) -> bool,
+    ) {
         let (n, m) = (self.n, self.m);
         if m == 0 || !self.act.ca.contains(&2) {
             return;
@@ -1027,7 +1037,7 @@ impl<N: Nlp> SqpSolver<N> {
         a.factored = false;
         let sb = &self.scaled;
         let x = &self.w.x;
-        let at_bound = |j: usize| x[j] <= sb.xl[j] || x[j] >= sb.xu[j];
+        let at_bound = |j: usize| at_bound(j, x[j], sb.xl[j], sb.xu[j]);
         a.vals.fill(0.0);
         for j in 0..n {
             a.vals[a.p_pos[self.hess.p_diag[j]]] = 1.0;
@@ -1080,6 +1090,62 @@ impl<N: Nlp> SqpSolver<N> {
         if err <= 1e-8 * inf_norm(&a.rhs).max(1.0) && inf_norm(lam) <= 1e3 && all_finite(lam) {
             self.w.lam.copy_from_slice(lam);
         }
+    }
+
+    /// Whether the starting point is already a KKT point with estimated multipliers (e.g. a
+    /// saved solution given as the guess, without its multipliers): least-squares equality
+    /// multipliers with the variables within 1e-10 (relative) of a bound left out of the fit,
+    /// and their bound multipliers from the rest of the stationarity residual; a variable whose
+    /// multiplier comes out with the wrong sign for its bound is put back into the fit (a few
+    /// passes). Kept only if the KKT test passes; otherwise the equality multipliers are
+    /// restored and the bound multipliers zero, so no other start changes.
+    pub(crate) fn certify_start(&mut self, run: &mut Run) -> bool {
+        const NEAR: f64 = 1e-10;
+        const PASSES: usize = 4;
+        let n = self.n;
+        let lam = self.w.lam.clone();
+        let sb = &self.scaled;
+        let x = &self.w.x;
+        let lower: Vec<bool> = (0..n)
+            .map(|j| x[j] <= sb.xl[j] + NEAR * sb.xl[j].abs().max(1.0))
+            .collect();
+        let upper: Vec<bool> = (0..n)
+            .map(|j| x[j] >= sb.xu[j] - NEAR * sb.xu[j].abs().max(1.0))
+            .collect();
+        let mut out: Vec<bool> = (0..n).map(|j| lower[j] || upper[j]).collect();
+        let mut r = vec![0.0; n];
+        for _ in 0..PASSES {
+            self.w.lam.fill(0.0);
+            self.least_squares_multipliers_with(run, |j, _, _, _| out[j]);
+            r.copy_from_slice(&self.w.g);
+            crate::sparse::jt_mul_add(&self.jp, &self.w.jv, &self.w.lam, &mut r);
+            let mut changed = false;
+            for j in 0..n {
+                let z = -r[j];
+                // z < 0 holds x at its lower bound, z > 0 at its upper one (KKT convention)
+                let fits = match (lower[j], upper[j]) {
+                    (true, true) => true,
+                    (true, false) => z <= 0.0,
+                    (false, true) => z >= 0.0,
+                    (false, false) => false,
+                };
+                self.w.zx[j] = if out[j] && fits { z } else { 0.0 };
+                if out[j] && !fits {
+                    out[j] = false;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let k = self.kkt(false);
+        if crate::termination::converged(&k, &self.settings) {
+            return true;
+        }
+        self.w.lam.copy_from_slice(&lam);
+        self.w.zx.fill(0.0);
+        false
     }
 
     /// The feasibility QP at the current iterate:
