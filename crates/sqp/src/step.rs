@@ -1094,13 +1094,14 @@ impl<N: Nlp> SqpSolver<N> {
 
     /// Whether the starting point is already a KKT point with estimated multipliers (e.g. a
     /// saved solution given as the guess, without its multipliers): least-squares equality
-    /// multipliers with the variables within 1e-10 (relative) of a bound left out of the fit,
+    /// multipliers with the variables within 1e-6 (relative) of a bound left out of the fit (an
+    /// interior-point solution stops short of its bounds),
     /// and their bound multipliers from the rest of the stationarity residual; a variable whose
     /// multiplier comes out with the wrong sign for its bound is put back into the fit (a few
     /// passes). Kept only if the KKT test passes; otherwise the equality multipliers are
     /// restored and the bound multipliers zero, so no other start changes.
     pub(crate) fn certify_start(&mut self, run: &mut Run) -> bool {
-        const NEAR: f64 = 1e-10;
+        const NEAR: f64 = 1e-6;
         const PASSES: usize = 4;
         let n = self.n;
         let lam = self.w.lam.clone();

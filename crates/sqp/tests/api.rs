@@ -129,6 +129,51 @@ fn warm_start_with_multipliers_and_nlp_access() {
     assert_eq!(nlp.n, 4);
 }
 
+/// A solution given back as the start without multipliers is certified at iteration 0: the
+/// equality multiplier by least squares over the free variable, the active bound's multiplier
+/// from the residual. min (x0 - 2)^2 + (x1 - 2)^2 s.t. x0 + x1 = 1, x0 <= 0.2: x* = (0.2, 0.8),
+/// f* = 4.68, lambda = 2.4, bound multiplier 1.2 (x0 at its upper bound). A feasible start that
+/// is not optimal keeps the old start (iterations as from zero multipliers).
+#[test]
+fn a_solution_as_start_is_certified_at_iteration_0() {
+    let nlp = || {
+        let funcs = funcs!(
+            f: |x| (x[0] - 2.0).powi(2) + (x[1] - 2.0).powi(2),
+            c: |x, c| {
+                c[0] = x[0] + x[1];
+            }
+        );
+        DenseNlp::new(
+            "bound_active",
+            2,
+            1,
+            vec![-10.0, -10.0],
+            vec![0.2, 10.0],
+            vec![1.0],
+            vec![1.0],
+            funcs,
+        )
+    };
+    let mut s = SqpSolver::new(nlp(), SqpSettings::default()).unwrap();
+    let cold = s.solve(&[0.0, 0.0], None).unwrap();
+    assert_eq!(cold.status, SqpStatus::Converged);
+    assert!((cold.objective - 4.68).abs() < 1e-5, "{}", cold.objective);
+    let again = s.solve(&cold.x, None).unwrap();
+    assert_eq!(again.status, SqpStatus::Converged);
+    assert_eq!(again.stats.iterations, 0);
+    assert!((again.lambda[0] - 2.4).abs() < 1e-4, "{:?}", again.lambda);
+    assert!(
+        (again.bound_multipliers[0] - 1.2).abs() < 1e-4,
+        "{:?}",
+        again.bound_multipliers
+    );
+    // feasible, not optimal: solved as before
+    let other = s.solve(&[-0.5, 1.5], None).unwrap();
+    assert_eq!(other.status, SqpStatus::Converged);
+    assert!(other.stats.iterations >= 1);
+    assert!((other.objective - 4.68).abs() < 1e-5);
+}
+
 #[test]
 fn observer_sees_iterations_and_can_stop() {
     let mut s = SqpSolver::new(hs071(), SqpSettings::default()).unwrap();
