@@ -1016,18 +1016,22 @@ impl<N: Nlp> SqpSolver<N> {
     /// multipliers absorb the rest), from one LDL' of `[I J_E'; J_E 0]`. Rejected (zeros kept)
     /// if `||lambda||_inf > 1e3` (IPOPT's `constr_mult_init_max`) or the solve is inaccurate.
     pub(crate) fn least_squares_multipliers(&mut self, run: &mut Run) {
-        self.least_squares_multipliers_with(run, |_, x, xl, xu| x <= xl || x >= xu);
+        let ca = std::mem::take(&mut self.act.ca);
+        self.least_squares_multipliers_with(run, |_, x, xl, xu| x <= xl || x >= xu, |i| ca[i] == 2);
+        self.act.ca = ca;
     }
 
     /// [`Self::least_squares_multipliers`] with the variables left out of the fit (those
-    /// whose bound multipliers absorb their part) chosen by `at_bound(j, x_j, xl_j, xu_j)`.
+    /// whose bound multipliers absorb their part) chosen by `at_bound(j, x_j, xl_j, xu_j)`
+    /// and the rows whose multipliers are fitted by `fitted_row(i)` (the others get 0).
     fn least_squares_multipliers_with(
         &mut self,
         run: &mut Run,
         at_bound: impl Fn(usize, f64, f64, f64) -> bool,
+        fitted_row: impl Fn(usize) -> bool,
     ) {
         let (n, m) = (self.n, self.m);
-        if m == 0 || !self.act.ca.contains(&2) {
+        if m == 0 || !(0..m).any(&fitted_row) {
             return;
         }
         if self.active.is_none() {
@@ -1047,17 +1051,17 @@ impl<N: Nlp> SqpSolver<N> {
                 continue;
             }
             for k in self.jp.colptr[j]..self.jp.colptr[j + 1] {
-                if self.act.ca[self.jp.rowval[k]] == 2 {
+                if fitted_row(self.jp.rowval[k]) {
                     a.vals[a.j_pos[k]] = self.w.jv[k];
                 }
             }
         }
         for i in 0..m {
-            a.vals[a.c_diag[i]] = if self.act.ca[i] == 2 { 0.0 } else { -1.0 };
+            a.vals[a.c_diag[i]] = if fitted_row(i) { 0.0 } else { -1.0 };
         }
         a.fvals.copy_from_slice(&a.vals);
         for i in 0..m {
-            if self.act.ca[i] == 2 {
+            if fitted_row(i) {
                 a.fvals[a.c_diag[i]] = -FACE_EPS;
             }
         }
@@ -1093,12 +1097,12 @@ impl<N: Nlp> SqpSolver<N> {
     }
 
     /// Whether the starting point is already a KKT point with estimated multipliers (e.g. a
-    /// saved solution given as the guess, without its multipliers): least-squares equality
-    /// multipliers with the variables within 1e-6 (relative) of a bound left out of the fit (an
-    /// interior-point solution stops short of its bounds),
-    /// and their bound multipliers from the rest of the stationarity residual; a variable whose
-    /// multiplier comes out with the wrong sign for its bound is put back into the fit (a few
-    /// passes). Kept only if the KKT test passes; otherwise the equality multipliers are
+    /// saved solution given as the guess, without its multipliers): least-squares multipliers
+    /// of the equality rows and of the inequality rows at a bound, with the variables within
+    /// 1e-6 (relative) of a bound left out of the fit (an interior-point solution stops short
+    /// of its bounds), and their bound multipliers from the rest of the stationarity residual;
+    /// a variable or row whose multiplier comes out with the wrong sign for its bound is put
+    /// back into (variable) or taken out of (row) the fit (a few passes). Kept only if the KKT test passes; otherwise the equality multipliers are
     /// restored and the bound multipliers zero, so no other start changes.
     pub(crate) fn certify_start(&mut self, run: &mut Run) -> bool {
         const NEAR: f64 = 1e-6;
@@ -1114,13 +1118,42 @@ impl<N: Nlp> SqpSolver<N> {
             .map(|j| x[j] >= sb.xu[j] - NEAR * sb.xu[j].abs().max(1.0))
             .collect();
         let mut out: Vec<bool> = (0..n).map(|j| lower[j] || upper[j]).collect();
+        // Rows: the equalities, and the inequalities at one of their bounds (then lambda < 0
+        // at the lower, > 0 at the upper bound).
+        let m = self.m;
+        let c = &self.w.c;
+        let equality: Vec<bool> = (0..m).map(|i| self.act.ca[i] == 2).collect();
+        let row_lower: Vec<bool> = (0..m)
+            .map(|i| c[i] <= sb.cl[i] + NEAR * sb.cl[i].abs().max(1.0))
+            .collect();
+        let row_upper: Vec<bool> = (0..m)
+            .map(|i| c[i] >= sb.cu[i] - NEAR * sb.cu[i].abs().max(1.0))
+            .collect();
+        let mut fitted: Vec<bool> = (0..m)
+            .map(|i| equality[i] || row_lower[i] || row_upper[i])
+            .collect();
         let mut r = vec![0.0; n];
         for _ in 0..PASSES {
             self.w.lam.fill(0.0);
-            self.least_squares_multipliers_with(run, |j, _, _, _| out[j]);
+            self.least_squares_multipliers_with(run, |j, _, _, _| out[j], |i| fitted[i]);
+            let mut changed = false;
+            for i in 0..m {
+                let l = self.w.lam[i];
+                let fits = equality[i]
+                    || match (row_lower[i], row_upper[i]) {
+                        (true, true) => true,
+                        (true, false) => l <= 0.0,
+                        (false, true) => l >= 0.0,
+                        (false, false) => false,
+                    };
+                if fitted[i] && !fits {
+                    fitted[i] = false;
+                    self.w.lam[i] = 0.0;
+                    changed = true;
+                }
+            }
             r.copy_from_slice(&self.w.g);
             crate::sparse::jt_mul_add(&self.jp, &self.w.jv, &self.w.lam, &mut r);
-            let mut changed = false;
             for j in 0..n {
                 let z = -r[j];
                 // z < 0 holds x at its lower bound, z > 0 at its upper one (KKT convention)

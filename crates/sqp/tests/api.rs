@@ -167,6 +167,37 @@ fn a_solution_as_start_is_certified_at_iteration_0() {
         "{:?}",
         again.bound_multipliers
     );
+    // an active inequality row instead of the equality: x0 + x1 <= 1, no bounds; x* = (0.5,
+    // 0.5), lambda = 3 (> 0 at the upper bound of the row)
+    let ineq = || {
+        let funcs = funcs!(
+            f: |x| (x[0] - 2.0).powi(2) + (x[1] - 2.0).powi(2),
+            c: |x, c| {
+                c[0] = x[0] + x[1];
+            }
+        );
+        DenseNlp::new(
+            "row_active",
+            2,
+            1,
+            vec![-INF, -INF],
+            vec![INF, INF],
+            vec![-INF],
+            vec![1.0],
+            funcs,
+        )
+    };
+    let mut t = SqpSolver::new(ineq(), SqpSettings::default()).unwrap();
+    let cold_t = t.solve(&[0.0, 0.0], None).unwrap();
+    assert_eq!(cold_t.status, SqpStatus::Converged);
+    let again_t = t.solve(&cold_t.x, None).unwrap();
+    assert_eq!(again_t.status, SqpStatus::Converged);
+    assert_eq!(again_t.stats.iterations, 0);
+    assert!(
+        (again_t.lambda[0] - 3.0).abs() < 1e-4,
+        "{:?}",
+        again_t.lambda
+    );
     // feasible, not optimal: solved as before
     let other = s.solve(&[-0.5, 1.5], None).unwrap();
     assert_eq!(other.status, SqpStatus::Converged);
