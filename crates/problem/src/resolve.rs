@@ -1486,15 +1486,15 @@ fn path_range_bounds<V>(
                 b.lower, b.upper
             ),
         };
+        let at = key
+            .as_ref()
+            .map_or_else(|| p.clone(), |key| p.join(key.as_str()));
         let mut t = b;
         let mut cut = Vec::new();
         for m in body.muscles() {
             for r in m.valid_ranges().iter().filter(|r| r.coordinate == k) {
                 let valid = Bounds::new(r.range[0], r.range[1]);
                 if !b.intersect(&valid).is_valid() {
-                    let at = key
-                        .as_ref()
-                        .map_or_else(|| p.clone(), |key| p.join(key.as_str()));
                     return Err(cx.err(
                         &at,
                         format!(
@@ -1512,9 +1512,6 @@ fn path_range_bounds<V>(
             }
         }
         if !t.is_valid() {
-            let at = key
-                .as_ref()
-                .map_or_else(|| p.clone(), |key| p.join(key.as_str()));
             return Err(cx.err(
                 &at,
                 format!(
