@@ -166,8 +166,7 @@ fn poor_per_trial_r2_is_flagged_by_name() {
 }
 
 /// Issue 13, item 9: an iterate that never converged (max_iter = 1) gets `not_converged` and no
-/// `on_bound` hint, even for a parameter that sits on its bound; no covariance note
-/// blames a free excitation when the trials have none.
+/// `on_bound` hint, even for a parameter that sits on its bound.
 #[test]
 fn unconverged_fit_has_no_on_bound_hint() {
     let mut p = fit::load(Path::new("problems/fit_synthetic.toml")).unwrap();
@@ -186,9 +185,28 @@ fn unconverged_fit_has_no_on_bound_hint() {
         "{:?}",
         r.warnings
     );
-    if let Some(n) = &r.covariance_note {
-        assert!(!n.contains("free excitation"), "{n}");
-    }
+}
+
+/// Issue 13, item 9: the note of a singular trial KKT block blames a free excitation only when
+/// some trial has one. (No small fit reaches that branch: a free excitation without effort
+/// penalty still gives a nonsingular block and a near-singular reduced Hessian instead, so the
+/// note is checked on the trials of fit_synthetic.toml, all prescribed, and with one made free.)
+#[test]
+fn free_excitation_hint_only_with_a_free_excitation() {
+    use hilltop_fit::terms::Excitation;
+    let e = "the KKT block of trial 1 is singular";
+    let mut p = fit::load(Path::new("problems/fit_synthetic.toml")).unwrap();
+    assert!(
+        p.trials
+            .iter()
+            .all(|t| matches!(t.excitation, Excitation::Prescribed { .. }))
+    );
+    assert_eq!(fit::singular_kkt_note(e, &p.trials), e);
+    p.trials[3].excitation = Excitation::Free { effort: 0.0 };
+    assert_eq!(
+        fit::singular_kkt_note(e, &p.trials),
+        format!("{e} (free excitation without effort penalty?)")
+    );
 }
 
 /// Issue 13, item 9: `fit --synthesize` into a path that is a file (or below one) is bad input,

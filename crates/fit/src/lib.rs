@@ -415,6 +415,20 @@ impl From<String> for FitError {
 
 /// Runs the fit: solve (twice when priors are given: first without them to estimate the noise
 /// variance that weights them), covariance and warnings, multi-start, predictions.
+/// The covariance note when a trial's KKT block is singular (`stats::reduced_hessian`'s
+/// error `e`): a hint at a free excitation only where some trial has one.
+pub fn singular_kkt_note(e: &str, trials: &[TrialMesh]) -> String {
+    let hint = if trials
+        .iter()
+        .any(|t| matches!(t.excitation, Excitation::Free { .. }))
+    {
+        " (free excitation without effort penalty?)"
+    } else {
+        ""
+    };
+    format!("{e}{hint}")
+}
+
 pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
     let t0 = std::time::Instant::now();
     let has_priors = p.params.iter().any(|d| d.prior.is_some());
@@ -511,19 +525,7 @@ pub fn fit(p: &FitProblem) -> Result<FitResult, FitError> {
     let mut z = 0.0;
     if nfree > 0 {
         match stats::reduced_hessian(&mut run.nlp, &run.sol.x, &free, nfit) {
-            Err(e) => {
-                // the hint only where some trial has a free excitation
-                let hint = if p
-                    .trials
-                    .iter()
-                    .any(|t| matches!(t.excitation, Excitation::Free { .. }))
-                {
-                    " (free excitation without effort penalty?)"
-                } else {
-                    ""
-                };
-                covariance_note = Some(format!("{e}{hint}"));
-            }
+            Err(e) => covariance_note = Some(singular_kkt_note(&e, &p.trials)),
             Ok(s) => {
                 // relative units: S_rel = D S D with D = |p| (or the bound range near zero)
                 let scale: Vec<f64> = free_idx
