@@ -16,8 +16,10 @@ const G: f64 = 9.81; // m/s^2
 const GAIN: f64 = 100.0; // N per unit control
 const R: f64 = 49.05; // N, the reference vertical force (half the weight)
 const W_GOAL: f64 = 10.0;
+const PAD_X: f64 = 0.03; // m, the contact sphere's x on the block (and on the ground)
 
-/// A 10 kg block on a vertical slider standing on one contact point (group `block`: no side),
+/// A 10 kg block on a vertical slider standing on one contact point at x = `PAD_X` (group
+/// `block`: no side),
 /// lifted by an actuator `lift` (100 N per unit control); half a second, periodic, effort plus
 /// (optionally) GRF tracking towards a constant 49.05 N.
 fn problem(dir: &Path, track: bool, scheme: &str) -> String {
@@ -59,7 +61,7 @@ optimal_force = {GAIN}
 [[model.inline.contact]]
 name = "pad"
 body = "block"
-location = [0.0, 0.0]
+location = [{PAD_X}, 0.0]
 [transcription]
 scheme = "{scheme}"
 intervals = 10
@@ -151,7 +153,8 @@ fn track_grf_reaches_the_closed_form_and_reduces_the_rms() {
             );
         }
         // the output columns: vertical force m g - G c at every node, centre of pressure at the
-        // contact point (x = 0) on the ground
+        // single sphere's contact point (x = PAD_X; the block only slides vertically) on the
+        // ground (y = z = 0)
         let grf = hilltop_problem::grf::table(&p.model.body, tr);
         let col = |l: &str| &grf.iter().find(|(n, _)| n == l).unwrap().1;
         for &f in col("ground_force_block_vy") {
@@ -160,11 +163,24 @@ fn track_grf_reaches_the_closed_form_and_reduces_the_rms() {
                 "track = {track}: F_y {f}"
             );
         }
-        assert!(
-            col("ground_force_block_px")
-                .iter()
-                .all(|&x| x.abs() < 1e-12)
-        );
+        for (l, expected) in [
+            ("ground_force_block_px", PAD_X),
+            ("ground_force_block_py", 0.0),
+            ("ground_force_block_pz", 0.0),
+        ] {
+            let v = col(l);
+            assert_eq!(
+                v.len(),
+                tr.state("y").unwrap().len(),
+                "{l}: one value per node"
+            );
+            for &x in v {
+                assert!(
+                    (x - expected).abs() < 1e-12,
+                    "track = {track}: {l} {x}, expected {expected}"
+                );
+            }
+        }
         let cmp = hilltop_problem::grf::problem_comparison(&p, tr).unwrap();
         assert_eq!(cmp.rms[0].0, "ground_force_block_vy");
         // vx is 0 in the reference: not compared
