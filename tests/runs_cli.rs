@@ -250,6 +250,72 @@ fn resume_from_a_converged_run_converges_at_once() {
             && line.ends_with("resume only with the problem file that wrote it"),
         "{line}"
     );
+    // same scheme, N and sizes, different structure: muscle2 renamed changes every name of its
+    // variables and rows (and so the structure hash), nothing else
+    let model = tmp.path().join("renamed_model.toml");
+    std::fs::write(
+        &model,
+        std::fs::read_to_string(root().join("problems/models/pendulum.toml"))
+            .unwrap()
+            .replace("muscle2", "flexor"),
+    )
+    .unwrap();
+    let renamed = variant(
+        &tmp.path().join("renamed"),
+        "pendulum.toml",
+        &[(
+            "file = \"models/pendulum.toml\"",
+            &format!("file = \"{}\"", model.display()),
+        )],
+        "",
+    );
+    // the saved header: resume.bin's second line (binary numbers follow)
+    let saved = std::fs::read(a.join("resume.bin")).unwrap();
+    let h: serde_json::Value =
+        serde_json::from_slice(saved.split(|&b| b == b'\n').nth(1).unwrap()).unwrap();
+    let (jnz, hnz) = (
+        h["jacobian_nonzeros"].as_u64().unwrap(),
+        h["hessian_nonzeros"].as_u64().unwrap(),
+    );
+    let saved_hash = h["structure_hash"].as_str().unwrap();
+    let rp = load(&renamed).unwrap();
+    let nlp = hilltop_collocation::CollocationNlp::new(&build_ocp(&rp), rp.stages[0].transcription)
+        .unwrap();
+    let sizes = nlp.sizes();
+    assert_eq!(
+        [
+            sizes.variables,
+            sizes.constraints,
+            sizes.jacobian_nnz,
+            sizes.hessian_nnz
+        ],
+        [406, 302, jnz as usize, hnz as usize],
+        "the renamed problem has the saved sizes"
+    );
+    let new_hash = format!("{:016x}", hilltop_problem::solve::structure_hash(&nlp));
+    assert_ne!(new_hash, saved_hash);
+    let (code, _, err) = hilltop(
+        &[
+            "solve",
+            renamed.to_str().unwrap(),
+            "--resume",
+            a.to_str().unwrap(),
+            "-q",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(
+        err.lines().next().unwrap(),
+        format!(
+            "error: {}: saved for a different NLP: stage 1/1 backward_euler N = 50 with 406 \
+             variables, 302 constraints, {jnz} Jacobian and {hnz} Hessian nonzeros, structure \
+             {saved_hash}; this problem's stage is backward_euler N = 50 with 406 variables, 302 \
+             constraints, {jnz} Jacobian and {hnz} Hessian nonzeros, structure {new_hash}; \
+             resume only with the problem file that wrote it",
+            a.join("resume.bin").display()
+        )
+    );
     // a folder without resume.bin
     let (code, _, err) = hilltop(
         &[
