@@ -300,9 +300,13 @@ fn bad_inputs_are_named() {
         dir.path(),
     );
     assert_eq!(code, 3, "{err}");
-    assert!(
-        err.contains("solution.sto: cannot read the solution: no such file"),
-        "{err}"
+    assert_eq!(
+        err.lines().next().unwrap(),
+        format!(
+            "error: {}: cannot read the solution: no such file; expected a `hilltop solve` \
+             output directory",
+            dir.path().join("solution.sto").display()
+        )
     );
     // neither source: a usage error
     let (code, _, err) = hilltop(&["simulate", problem.to_str().unwrap()], dir.path());

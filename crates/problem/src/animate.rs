@@ -23,7 +23,7 @@ use hilltop_body::{GROUND, Model};
 use hilltop_collocation::Trajectory;
 
 use crate::model::{activation_state, coordinate_state, speed_state};
-use crate::sto::{parse_table, read_trajectory};
+use crate::sto::read_solution;
 use crate::{Diagnostic, Failure, Problem};
 
 /// A line segment `[from, to]` in the plane \[m\].
@@ -268,9 +268,6 @@ pub struct SolvedDir {
 /// differs from the recorded `problem_hash` gives a warning, not an error (the skeleton may
 /// still match). Errors are input errors (exit 3) naming the file.
 pub fn load_solution_dir(dir: &Path, problem: Option<&Path>) -> Result<SolvedDir, Failure> {
-    let input = |file: &Path, msg: String| {
-        Failure::from(Diagnostic::file(&file.display().to_string(), msg))
-    };
     let sum_path = dir.join("summary.json");
     let text = Diagnostic::read_text(&sum_path, "the solve summary").map_err(|mut d| {
         d.message
@@ -321,25 +318,12 @@ pub fn load_solution_dir(dir: &Path, problem: Option<&Path>) -> Result<SolvedDir
             sum_path.display()
         ));
     }
-    let sto = dir.join("solution.sto");
-    let text = Diagnostic::read_text(&sto, "the solution").map_err(Failure::from)?;
-    let table = parse_table(&text, false).map_err(|(line, msg)| {
-        let mut d = Diagnostic::file(&sto.display().to_string(), msg);
-        d.line = line;
-        d.column = usize::from(line > 0);
-        Failure::from(d)
-    })?;
-    let trajectory = read_trajectory(&table, &p.labels).ok_or_else(|| {
-        input(
-            &sto,
-            format!(
-                "not a complete Hilltop solution of problem `{}`; expected the \
-                 hilltop_scheme/hilltop_intervals/hilltop_duration header keys and the columns {}",
-                p.name,
-                p.labels.column_list()
-            ),
-        )
-    })?;
+    let (_, trajectory) = read_solution(
+        &dir.join("solution.sto"),
+        &p.labels,
+        &format!("problem `{}`", p.name),
+        "",
+    )?;
     Ok(SolvedDir {
         problem: p,
         trajectory,

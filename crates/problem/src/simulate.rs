@@ -39,7 +39,7 @@ use crate::error::Result;
 use crate::exit::Failure;
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::sto::{DataTable, VarRef, num, parse_table, read_trajectory};
+use crate::sto::{DataTable, VarRef, num, parse_table, read_solution};
 use crate::{Diagnostic, Problem};
 
 /// Relative tolerance of the re-simulation check (Radau5).
@@ -542,28 +542,12 @@ pub fn run(p: &Problem, opts: &SimulateOptions) -> Result<SimulateRun, Failure> 
             ControlSource::Solution(dir) => {
                 let file = dir.join("solution.sto");
                 let fname = file.display().to_string();
-                let text = Diagnostic::read_text(&file, "the solution").map_err(|mut d| {
-                    d.message
-                        .push_str("; expected a `hilltop solve` output directory");
-                    Failure::from(d)
-                })?;
-                let table = parse_table(&text, false).map_err(|(line, msg)| {
-                    let mut d = Diagnostic::file(&fname, msg);
-                    d.line = line;
-                    d.column = usize::from(line > 0);
-                    Failure::from(d)
-                })?;
-                let tr = read_trajectory(&table, &p.labels).ok_or_else(|| {
-                    input(
-                        &fname,
-                        format!(
-                            "not a complete Hilltop solution of this problem's model; expected \
-                             the hilltop_scheme/hilltop_intervals/hilltop_duration header keys and \
-                             the columns {}",
-                            p.labels.column_list()
-                        ),
-                    )
-                })?;
+                let (table, tr) = read_solution(
+                    &file,
+                    &p.labels,
+                    "this problem's model",
+                    "; expected a `hilltop solve` output directory",
+                )?;
                 source_status = table.header_value("hilltop_status").map(str::to_string);
                 let scheme = match table.header_value("hilltop_scheme") {
                     Some("midpoint") => Scheme::Midpoint,

@@ -34,6 +34,8 @@ use std::fmt::Write as _;
 use hilltop_body::sto::StoTable;
 use hilltop_collocation::{Scheme, Trajectory};
 
+use crate::{Diagnostic, Failure};
+
 /// A variable of the model: state or control index.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum VarRef {
@@ -438,6 +440,42 @@ pub fn parse_table(text: &str, csv: bool) -> Result<DataTable, (usize, String)> 
         columns,
         in_degrees,
     })
+}
+
+/// Reads a `hilltop solve` run's `solution.sto` at `file` for the model of `labels`: the table
+/// (for its `hilltop_*` header keys) and the [`Trajectory`] ([`read_trajectory`]). Errors are
+/// input errors naming the file: a file that cannot be read (the message with `read_note`
+/// appended), a table that does not parse (at its line), and one that is not a complete
+/// solution ("not a complete Hilltop solution of `whose`; expected ..." with the header keys and
+/// columns).
+pub fn read_solution(
+    file: &std::path::Path,
+    labels: &Labels,
+    whose: &str,
+    read_note: &str,
+) -> Result<(DataTable, Trajectory), Failure> {
+    let fname = file.display().to_string();
+    let text = Diagnostic::read_text(file, "the solution").map_err(|mut d| {
+        d.message.push_str(read_note);
+        Failure::from(d)
+    })?;
+    let table = parse_table(&text, false).map_err(|(line, msg)| {
+        let mut d = Diagnostic::file(&fname, msg);
+        d.line = line;
+        d.column = usize::from(line > 0);
+        Failure::from(d)
+    })?;
+    let trajectory = read_trajectory(&table, labels).ok_or_else(|| {
+        Failure::from(Diagnostic::file(
+            &fname,
+            format!(
+                "not a complete Hilltop solution of {whose}; expected the \
+                 hilltop_scheme/hilltop_intervals/hilltop_duration header keys and the columns {}",
+                labels.column_list()
+            ),
+        ))
+    })?;
+    Ok((table, trajectory))
 }
 
 /// Restores a [`Trajectory`] written by [`write_trajectory`] (all variables of `labels` must be
