@@ -81,6 +81,13 @@ fn holds_success(dir: &Path) -> bool {
         .is_some_and(|v| v["success"] == serde_json::Value::Bool(true))
 }
 
+/// The two fields of a summary that decide where a run goes.
+#[derive(serde::Deserialize, Default)]
+struct Outcome {
+    success: Option<serde_json::Value>,
+    status: Option<serde_json::Value>,
+}
+
 /// Writes one run into `dir` as a whole: every `(file name, contents)` of `files` (text) and
 /// `binary`, then `summary` as pretty JSON (`summary.json`, last, so its presence marks a
 /// complete set), into a temporary sibling folder `.<name>.tmp-<pid>`, which then replaces
@@ -98,12 +105,12 @@ pub fn write_files_and_summary(
     overwrite: bool,
 ) -> Result<Written> {
     check_target(dir)?;
-    // The text from the struct itself (field order as declared); the value only to read
-    // `success` and `status`.
+    // Serialized once, from the struct itself (field order as declared); `success` and
+    // `status` are read back from that text (every other field ignored).
     let json = serde_json::to_string_pretty(summary).context("cannot serialize summary.json")?;
-    let value = serde_json::to_value(summary).context("cannot serialize summary.json")?;
-    let success = value["success"] == serde_json::Value::Bool(true);
-    let label = if value["status"] == "interrupted" {
+    let outcome: Outcome = serde_json::from_str(&json).unwrap_or_default();
+    let success = outcome.success == Some(serde_json::Value::Bool(true));
+    let label = if outcome.status.as_ref().is_some_and(|s| s == "interrupted") {
         "interrupted"
     } else {
         "failed"
@@ -278,5 +285,52 @@ mod tests {
         // a missing directory is an error naming the path
         let err = write_atomic(&dir.path().join("nope/x.csv"), b"1").unwrap_err();
         assert!(format!("{err:#}").contains("nope"), "{err:#}");
+    }
+
+    /// Where a run goes follows its summary's `success` and `status`: over an unsuccessful run
+    /// or (successful) over a successful one, else beside a successful one (`interrupted-<n>` or `failed-<n>` by its status), over it with
+    /// `overwrite`; summary.json holds the text of the struct in declared field order.
+    #[test]
+    fn a_run_goes_where_its_summary_says() {
+        #[derive(serde::Serialize)]
+        struct Summary {
+            success: bool,
+            status: &'static str,
+            iterations: u32,
+        }
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("run");
+        let write = |success, status, overwrite| {
+            let s = Summary {
+                success,
+                status,
+                iterations: 7,
+            };
+            write_files_and_summary(&dir, &[], &[], &s, overwrite).unwrap()
+        };
+        let w = write(false, "max_iter", false);
+        assert_eq!((w.dir.clone(), w.kept_beside), (dir.clone(), false));
+        // unsuccessful over unsuccessful: replaced
+        let w = write(true, "converged", false);
+        assert_eq!((w.dir.clone(), w.kept_beside), (dir.clone(), false));
+        assert_eq!(
+            fs::read_to_string(dir.join("summary.json")).unwrap(),
+            "{\n  \"success\": true,\n  \"status\": \"converged\",\n  \"iterations\": 7\n}\n"
+        );
+        // successful over successful: replaced
+        let w = write(true, "converged", false);
+        assert_eq!((w.dir.clone(), w.kept_beside), (dir.clone(), false));
+        let w = write(false, "interrupted", false);
+        assert_eq!(w.dir, tmp.path().join("run.interrupted-1"));
+        assert!(w.kept_beside);
+        let w = write(false, "max_iter", false);
+        assert_eq!(w.dir, tmp.path().join("run.failed-1"));
+        let w = write(false, "interrupted", false);
+        assert_eq!(w.dir, tmp.path().join("run.interrupted-2"));
+        // the converged run is still there
+        assert!(holds_success(&dir));
+        let w = write(false, "max_iter", true);
+        assert_eq!((w.dir, w.kept_beside), (dir.clone(), false));
+        assert!(!holds_success(&dir));
     }
 }
