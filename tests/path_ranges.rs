@@ -56,6 +56,26 @@ fn wider_bounds_are_tightened_with_a_warning() {
         assert_eq!(code, 0, "{out}{err}");
         assert_eq!(err, warning, "{bounds}");
     }
+    // The solve records the warning in summary.json (`warnings`).
+    let p = problem(dir.path(), "y = [0.2, 0.4]");
+    let out = dir.path().join("out");
+    let (code, o, e) = hilltop(
+        &[
+            "solve",
+            p.to_str().unwrap(),
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let expected = WARNING
+        .trim_start_matches("warning: ")
+        .trim_end_matches('\n');
+    assert_eq!(summary["warnings"], serde_json::json!([expected]));
     // Inside the range: nothing to say.
     let p = problem(dir.path(), "y = [0.26, 0.34]");
     let loaded = hilltop_problem::load(&p).unwrap();

@@ -823,6 +823,8 @@ struct Summary<'a> {
     interrupted: bool,
     exit_code: u8,
     message: &'a str,
+    /// The loader's warnings (e.g. bounds tightened to a fitted path's valid range).
+    warnings: &'a [String],
     objective: f64,
     goals: Vec<GoalOut>,
     iterations: usize,
@@ -1100,6 +1102,7 @@ pub fn write_outputs_with(
         interrupted: r.interrupted,
         exit_code: exit_code(p, r),
         message: &last.diagnostics.message,
+        warnings: &p.warnings,
         objective: last.objective,
         goals,
         iterations: r.stages.iter().map(|s| s.stats.iterations).sum(),
