@@ -136,18 +136,20 @@ fn a_simulation_leaving_the_range_warns() {
     let p = problem(dir.path(), "y = [0.25, 0.35]");
     let u = dir.path().join("u.csv");
     std::fs::write(&u, "time,muscle_e\n0,1.0\n0.5,1.0\n").unwrap();
-    let out = dir.path().join("sim");
-    let (code, stdout, err) = hilltop(
-        &[
-            "simulate",
-            p.to_str().unwrap(),
-            "--controls",
-            u.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
+    let simulate = |out: &str| {
+        hilltop(
+            &[
+                "simulate",
+                p.to_str().unwrap(),
+                "--controls",
+                u.to_str().unwrap(),
+                "-o",
+                dir.path().join(out).to_str().unwrap(),
+            ],
+            dir.path(),
+        )
+    };
+    let (code, stdout, err) = simulate("sim");
     assert_eq!(code, 0, "{stdout}{err}");
     assert!(
         err.starts_with("WARNING: at t = ")
@@ -158,19 +160,9 @@ fn a_simulation_leaving_the_range_warns() {
             ),
         "{err}"
     );
-    // Half excitation stays inside: no warning.
+    // Excitation 0.2 stays inside: no warning.
     std::fs::write(&u, "time,muscle_e\n0,0.2\n0.3,0.2\n").unwrap();
-    let (code, stdout, err) = hilltop(
-        &[
-            "simulate",
-            p.to_str().unwrap(),
-            "--controls",
-            u.to_str().unwrap(),
-            "-o",
-            dir.path().join("sim2").to_str().unwrap(),
-        ],
-        dir.path(),
-    );
+    let (code, stdout, err) = simulate("sim2");
     assert_eq!(code, 0, "{stdout}{err}");
     assert!(!err.contains("WARNING"), "{err}");
 }

@@ -39,7 +39,7 @@ use crate::error::Result;
 use crate::exit::Failure;
 use crate::output::{Table, write_files_and_summary};
 use crate::plot::{Dash, Figure, Legend, Panel, Series};
-use crate::sto::{DataTable, VarRef, num, parse_table, read_solution};
+use crate::sto::{DataTable, VarRef, num, read_solution};
 use crate::{Diagnostic, Problem};
 
 /// Relative tolerance of the re-simulation check (Radau5).
@@ -269,12 +269,7 @@ pub fn read_controls(
     let csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let table = parse_table(&text, csv).map_err(|(line, msg)| {
-        let mut d = Diagnostic::file(&name, msg);
-        d.line = line;
-        d.column = usize::from(line > 0);
-        Failure::from(d)
-    })?;
+    let table = crate::sto::parse_table_in(&text, csv, &name)?;
     controls_from_table(&table, &name, p, model, interpolation)
 }
 

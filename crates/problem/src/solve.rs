@@ -1176,12 +1176,7 @@ pub fn read_guess_file(path: &Path) -> Result<DataTable, Failure> {
     let csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let table = crate::sto::parse_table(&text, csv).map_err(|(line, msg)| {
-        let mut d = Diagnostic::file(&name, msg);
-        d.line = line;
-        d.column = usize::from(line > 0);
-        Failure::from(d)
-    })?;
+    let table = crate::sto::parse_table_in(&text, csv, &name)?;
     if table.time.len() < 2 {
         return Err(Failure::from(Diagnostic::file(
             &name,

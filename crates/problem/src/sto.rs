@@ -323,6 +323,17 @@ impl DataTable {
     }
 }
 
+/// [`parse_table`] of the text of the file `name` (in messages): a parse error is an input
+/// error at its line.
+pub(crate) fn parse_table_in(text: &str, csv: bool, name: &str) -> Result<DataTable, Failure> {
+    parse_table(text, csv).map_err(|(line, msg)| {
+        let mut d = Diagnostic::file(name, msg);
+        d.line = line;
+        d.column = usize::from(line > 0);
+        Failure::from(d)
+    })
+}
+
 /// Parses a data table; `csv` selects comma-separated text (header row of labels, first column
 /// `time`), otherwise an OpenSim storage file. Errors give the 1-based line when known, and name
 /// what was expected. Times must increase strictly; every value must be finite.
@@ -459,12 +470,7 @@ pub fn read_solution(
         d.message.push_str(read_note);
         Failure::from(d)
     })?;
-    let table = parse_table(&text, false).map_err(|(line, msg)| {
-        let mut d = Diagnostic::file(&fname, msg);
-        d.line = line;
-        d.column = usize::from(line > 0);
-        Failure::from(d)
-    })?;
+    let table = parse_table_in(&text, false, &fname)?;
     let trajectory = read_trajectory(&table, labels).ok_or_else(|| {
         Failure::from(Diagnostic::file(
             &fname,

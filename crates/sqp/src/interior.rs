@@ -19,7 +19,7 @@
 
 use crate::Nlp;
 use crate::solver::{Run, SqpSolver};
-use crate::sparse::{all_finite, dot, inf_norm, j_mul};
+use crate::sparse::{all_finite, inf_norm};
 use crate::step::{ActiveSet, Step};
 
 /// Fraction-to-boundary parameter (IPOPT's tau_min).
@@ -156,19 +156,7 @@ impl<N: Nlp> SqpSolver<N> {
         if !(inf_norm(&self.w.d) > 0.0) {
             return None;
         }
-        j_mul(&self.jp, &self.w.jv, &self.w.d, &mut self.w.jd);
-        // No QP multipliers: the line search estimates them afresh at the new point.
-        self.w.cq.copy_from_slice(&self.w.c);
-        self.w.lam_qp.fill(0.0);
-        self.w.zx_qp.fill(0.0);
-        self.act.forget();
         run.st.interior_steps += 1;
-        Some(Step {
-            gd: dot(&self.w.g, &self.w.d),
-            qp_iterations,
-            active_set: false,
-            feasibility: true,
-            relaxed: true,
-        })
+        Some(self.inconsistent_step(qp_iterations, false))
     }
 }

@@ -81,7 +81,7 @@ impl<N: Nlp> SqpSolver<N> {
                 verdict = Verdict::Reject;
             }
             if verdict != Verdict::Reject {
-                if step.feasibility && !step.relaxed {
+                if step.damped {
                     // The feasibility QP's damping acts as a trust region.
                     run.zeta = if alpha == 1.0 {
                         (run.zeta / 4.0).max(1e-10)

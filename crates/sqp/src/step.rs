@@ -23,10 +23,11 @@
 //!   multipliers of the right sign); since the QP is convex, it is then *the* QP solution.
 //!   Near a solution the active set settles and each SQP iteration costs one factorization.
 //! - **Clarabel** (interior point) otherwise. A QP Clarabel reports primal infeasible is
-//!   relaxed: the feasibility QP ([`SqpSolver::feasibility_qp`], a damped least-squares step)
-//!   finds the residual `r` the linearization can attain, and the QP is solved again with `c`
-//!   replaced by `c - r`, which is feasible by construction (if the report was wrong, `r` is
-//!   tiny and the relaxed QP is the original one).
+//!   answered by the interior step ([`crate::interior`]); only if that fails, by the
+//!   feasibility QP ([`SqpSolver::feasibility_qp`], a damped least-squares step), or, where that
+//!   cannot reduce the linearized violation, by the QP solved again with `c` replaced by
+//!   `c - r` (`r` the residual the linearization attains: feasible by construction; if the
+//!   report was wrong, `r` is tiny and the relaxed QP is the original one).
 
 use crate::Nlp;
 use crate::hessian::Curvature;
@@ -77,10 +78,12 @@ pub(crate) struct Step {
     pub qp_iterations: usize,
     /// Solved by the active-set path.
     pub active_set: bool,
-    /// The QP was inconsistent: this is the feasibility QP's step, or (`relaxed`) the QP's
+    /// The QP was inconsistent: this is the interior step, the feasibility QP's step, or the QP's
     /// step with its targets moved to what the linearization can attain.
     pub feasibility: bool,
-    pub relaxed: bool,
+    /// The feasibility QP's damped least-squares step: its damping `zeta` acts as a trust
+    /// region, updated by the line search.
+    pub damped: bool,
 }
 
 /// The predicted active set: equalities, fixed variables, and the bounds and inequality rows
@@ -386,7 +389,7 @@ impl<N: Nlp> SqpSolver<N> {
                             .map_err(|(s, m)| StepError::Stop(s, m))?;
                     }
                     if resid <= 0.9 * theta {
-                        return Ok(self.feasibility_step(qp_iterations));
+                        return Ok(self.inconsistent_step(qp_iterations, true));
                     }
                     // The linearization cannot reduce the violation much (e.g. where the
                     // constraints' Jacobian loses rank): the QP with its targets moved to what
@@ -416,7 +419,7 @@ impl<N: Nlp> SqpSolver<N> {
                     // the feasibility step itself.
                     self.feasibility_qp(run, run.zeta)
                         .map_err(|(s, m)| StepError::Stop(s, m))?;
-                    return Ok(self.feasibility_step(qp_iterations));
+                    return Ok(self.inconsistent_step(qp_iterations, true));
                 }
                 if !rebuilt {
                     // Fresh equilibration from the current data, same Hessian.
@@ -465,7 +468,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations,
                 active_set: false,
                 feasibility: relaxed,
-                relaxed,
+                damped: false,
             });
         }
         let status = run.last_qp.unwrap_or(QpStatus::Unsolved);
@@ -478,12 +481,12 @@ impl<N: Nlp> SqpSolver<N> {
         ))
     }
 
-    /// The QP is inconsistent (Clarabel reports it primal infeasible) and the feasibility QP
-    /// (just solved: step in `Work::d`) reduces the linearized violation well: its damped
-    /// least-squares step is the step. (It also verifies the report: were the QP feasible,
-    /// this step would satisfy the linearization.) The line search accepts it only if it
-    /// reduces the violation; the multipliers are then estimated afresh (least squares).
-    fn feasibility_step(&mut self, qp_iterations: usize) -> Step {
+    /// The QP is inconsistent (Clarabel reports it primal infeasible) and `Work::d` holds the
+    /// step that answers it: the feasibility QP's damped least-squares step (`damped`; it also
+    /// verifies the report: were the QP feasible, this step would satisfy the linearization)
+    /// or the interior step. The line search accepts it only if it reduces the violation; it
+    /// has no QP multipliers, so they are estimated afresh (least squares) at the new point.
+    pub(crate) fn inconsistent_step(&mut self, qp_iterations: usize, damped: bool) -> Step {
         self.w.cq.copy_from_slice(&self.w.c);
         self.w.lam_qp.fill(0.0);
         self.w.zx_qp.fill(0.0);
@@ -493,7 +496,7 @@ impl<N: Nlp> SqpSolver<N> {
             qp_iterations,
             active_set: false,
             feasibility: true,
-            relaxed: false,
+            damped,
         }
     }
 
@@ -682,7 +685,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations: 0,
                 active_set: true,
                 feasibility: false,
-                relaxed: false,
+                damped: false,
             });
         }
         const PASSES: usize = 4;
@@ -748,7 +751,7 @@ impl<N: Nlp> SqpSolver<N> {
                 qp_iterations: 0,
                 active_set: true,
                 feasibility: false,
-                relaxed: false,
+                damped: false,
             });
         }
         None
