@@ -30,8 +30,8 @@ pub struct IterationInfo {
     pub augmentation: f64,
     /// That step was a feasibility restoration step.
     pub restoration: bool,
-    /// That step's QP was inconsistent and solved relaxed (targets moved to what the
-    /// feasibility QP attains).
+    /// That step's QP was inconsistent: the step is the interior step, the feasibility QP's, or
+    /// the relaxed QP's (targets moved to what the feasibility QP attains).
     pub relaxed: bool,
     /// That step's QP was solved on the predicted active set (no Clarabel call).
     pub active_set: bool,
@@ -61,7 +61,7 @@ impl<F: FnMut(&IterationInfo) -> ControlFlow<()>> SqpObserver for F {
 ///
 /// Columns: iteration, objective, constraint violation (unscaled), stationarity, complementarity,
 /// step max-norm, step length, QP (Clarabel) iterations, augmentation `rho`, shift `delta`, flags
-/// (`r` restoration step, `x` relaxed QP, `c` block-clipped Hessian, `a` active-set QP solve,
+/// (`r` restoration step, `x` inconsistent QP (interior, feasibility or relaxed step), `c` block-clipped Hessian, `a` active-set QP solve,
 /// `s` second-order correction).
 pub struct IterationPrinter<W: Write> {
     out: W,
