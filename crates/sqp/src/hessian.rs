@@ -379,6 +379,8 @@ pub(crate) struct HessianModel {
     rho_rel_face: f64,
     /// Last bound-active shift.
     sigma_last: f64,
+    /// Last uniform shift that went with the bound-active shift (phase 1b; 0: the tiny one).
+    face_delta_last: f64,
     /// Augmentation weight of the last successful face convexification.
     pub rho_face: f64,
     delta_last: f64,
@@ -560,6 +562,7 @@ impl HessianModel {
             rho_rel: settings.augmentation_init,
             rho_rel_face: settings.augmentation_init,
             sigma_last: 0.0,
+            face_delta_last: 0.0,
             rho_face: 0.0,
             delta_last: 0.0,
             block_floor: settings.eigenvalue_floor,
@@ -574,6 +577,7 @@ impl HessianModel {
         self.rho_rel_face = settings.augmentation_init;
         self.delta_last = 0.0;
         self.sigma_last = 0.0;
+        self.face_delta_last = 0.0;
         self.clipped_last = false;
         self.last = Curvature::default();
         if let Some(b) = self.bfgs.as_mut() {
@@ -805,11 +809,17 @@ impl HessianModel {
         // Phase 1b: a shift `sigma` on the predicted bound-active variables only. While they
         // stay at their bounds it changes nothing (their step is fixed), so the step is still
         // the exact-Hessian one; a released bound is damped for one step (a proximal term, the
-        // counterpart of an interior-point method's barrier curvature z/s).
+        // counterpart of an interior-point method's barrier curvature z/s). Where the reduced
+        // Hessian on the face is still slightly indefinite (gait2392_swing: 13 eigenvalues
+        // down to -3e-6 max|H| among 388 face directions, from redundant muscles), `sigma`
+        // stops growing at 1e2 max|H| and a small uniform shift `delta` grows instead (x
+        // `regularization_increase`, up to 1e-2 max|H|), IPOPT's rule on the face: the step
+        // stays close to the exact one, where block clipping would discard every block's
+        // negative curvature and converge linearly.
         let nb = xa.iter().filter(|&&a| a == 1 || a == -1).count();
         if min_delta == 0.0 && nb > 0 {
             let rho = s.augmentation_max * unit;
-            let sig_max = 1e4 * hscale;
+            let sig_cap = 1e2 * hscale;
             let mut sig = if self.sigma_last > 0.0 {
                 (self.sigma_last * s.regularization_decrease).max(s.regularization_min)
             } else {
@@ -819,8 +829,10 @@ impl HessianModel {
             // A tiny uniform shift makes merely semidefinite free blocks (directions without
             // curvature, e.g. linear objectives) definite without changing the step measurably.
             let tiny = 1e-8 * hscale;
-            while sig <= sig_max {
-                self.assemble(rho, tiny, out);
+            let delta_cap = 1e-2 * hscale;
+            let mut dl = (self.face_delta_last * s.regularization_decrease).max(tiny);
+            loop {
+                self.assemble(rho, dl, out);
                 for (j, &a) in xa.iter().enumerate() {
                     if a == 1 || a == -1 {
                         out[self.p_diag[j]] += sig;
@@ -829,18 +841,26 @@ impl HessianModel {
                 if self.test(out, &mut cur) {
                     cur.rho = rho;
                     cur.sigma = sig;
-                    cur.delta = tiny;
+                    cur.delta = dl;
                     self.rho_rel = s.augmentation_max;
                     self.sigma_last = sig;
+                    self.face_delta_last = if dl > tiny { dl } else { 0.0 };
                     self.delta_last = 0.0;
                     self.clipped_last = false;
                     self.last = cur;
                     return Ok(cur);
                 }
-                sig = grown_shift(sig, first, self.sigma_last, s);
+                if sig < sig_cap {
+                    sig = grown_shift(sig, first, self.sigma_last, s);
+                } else if dl < delta_cap {
+                    dl *= s.regularization_increase;
+                } else {
+                    break;
+                }
             }
         }
         self.sigma_last = 0.0;
+        self.face_delta_last = 0.0;
         // Fallback with blocks: the block-clipped Hessian (PSD by construction; the negative
         // curvature is removed block by block instead of by a uniform shift, which would
         // distort every direction and inflate the QP multipliers).
