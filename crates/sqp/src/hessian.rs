@@ -1064,4 +1064,105 @@ mod tests {
         let mut w = vec![0.0; 9];
         assert!(is_pd(n, &b.b, 0.0, &mut w));
     }
+
+    /// Three 1x1 Hessian blocks `diag(-1e-6, 1, -1)`, no constraints, `x2` at its lower bound:
+    /// the free directions (x0, x1) carry a tiny negative eigenvalue, the bound-held x2 a large one.
+    struct SlightlyIndefinite;
+
+    impl Nlp for SlightlyIndefinite {
+        fn num_variables(&self) -> usize {
+            3
+        }
+        fn num_constraints(&self) -> usize {
+            0
+        }
+        fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+            lower.fill(0.0);
+            upper.fill(1.0);
+        }
+        fn constraint_bounds(&self, _: &mut [f64], _: &mut [f64]) {}
+        fn objective(&mut self, _: &[f64]) -> Result<f64, crate::nlp::EvalError> {
+            Ok(0.0)
+        }
+        fn gradient(&mut self, _: &[f64], g: &mut [f64]) -> Result<(), crate::nlp::EvalError> {
+            g.fill(0.0);
+            Ok(())
+        }
+        fn constraints(&mut self, _: &[f64], _: &mut [f64]) -> Result<(), crate::nlp::EvalError> {
+            Ok(())
+        }
+        fn jacobian_pattern(&self) -> CscPattern {
+            CscPattern::from_entries(0, 3, &[])
+        }
+        fn jacobian_values(
+            &mut self,
+            _: &[f64],
+            _: &mut [f64],
+        ) -> Result<(), crate::nlp::EvalError> {
+            Ok(())
+        }
+        fn hessian_pattern(&self) -> CscPattern {
+            CscPattern::from_entries(3, 3, &[(0, 0), (1, 1), (2, 2)])
+        }
+        fn hessian_values(
+            &mut self,
+            _: &[f64],
+            sigma: f64,
+            _: &[f64],
+            v: &mut [f64],
+        ) -> Result<(), crate::nlp::EvalError> {
+            v.copy_from_slice(&[-1e-6 * sigma, sigma, -sigma]);
+            Ok(())
+        }
+        fn hessian_blocks(&self) -> Option<Vec<HessianBlock>> {
+            Some((0..3).map(|j| HessianBlock { vars: vec![j] }).collect())
+        }
+        fn hessian_block_values(
+            &mut self,
+            x: &[f64],
+            sigma: f64,
+            lam: &[f64],
+            v: &mut [f64],
+        ) -> Result<(), crate::nlp::EvalError> {
+            self.hessian_values(x, sigma, lam, v)
+        }
+    }
+
+    /// Phase 1b: the bound-active shift covers x2, and the tiny negative curvature left on the
+    /// free directions gets a uniform shift just above it (x8 steps from 1e-8 max|H|: 5.1e-6),
+    /// not block clipping (which would also replace it, but then every block's curvature, and
+    /// was the fallback before).
+    #[test]
+    fn slightly_indefinite_face_gets_a_small_shift_not_clipping() {
+        let mut nlp = SlightlyIndefinite;
+        let s = SqpSettings::default();
+        let jp = nlp.jacobian_pattern();
+        let mut h = HessianModel::new(&nlp, Strategy::Augmented, &jp, &s).unwrap();
+        let act = Activity {
+            xa: vec![0, 0, -1],
+            ca: vec![],
+            known: true,
+            failures: 0,
+        };
+        let mut t = std::time::Duration::ZERO;
+        h.evaluate(&mut nlp, &[0.5, 0.5, 0.0], 1.0, &[], &[], &act, &mut t)
+            .unwrap();
+        let mut out = vec![0.0; h.pp.nnz()];
+        let cur = h.convexify(&s, 0.0, &act.xa, &mut out).unwrap();
+        assert!(!cur.clipped, "{cur:?}");
+        assert!(
+            cur.sigma > 1.0,
+            "x2's curvature -1 needs sigma > 1: {cur:?}"
+        );
+        assert!(
+            cur.delta > 1e-6 && cur.delta < 1e-5,
+            "the shift should be the first x8 step above 1e-6: {cur:?}"
+        );
+        // The next call starts from a third of both and passes again without clipping.
+        let cur2 = h.convexify(&s, 0.0, &act.xa, &mut out).unwrap();
+        assert!(
+            !cur2.clipped && cur2.delta > 1e-6 && cur2.delta < 1e-4,
+            "{cur2:?}"
+        );
+    }
 }
