@@ -146,11 +146,33 @@ fn shipped_imported_models_are_current() {
     }
 }
 
+fn status(out: &std::path::Path) -> String {
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["status"].as_str().unwrap().to_string()
+}
+
 #[test]
 fn leg6dof9musc_swing_converges() {
     let dir = tempfile::tempdir().unwrap();
     let obj = solve("problems/leg6dof9musc_swing.toml", dir.path());
+    assert_eq!(status(dir.path()), "converged");
     assert!(obj > 0.0 && obj < 0.05, "{obj}");
+}
+
+/// The 92-muscle sagittal gait2392 swing converges at tol 1e-6 (it ended "acceptable" after 100
+/// iterations with block-clipped curvature) to IPOPT's optimum of the same NLP: 3.8887e-2
+/// (IPOPT 3.11 + MUMPS, tol 1e-6, from the file's guess; BENCHMARKS.md, 5 digits).
+#[test]
+fn gait2392_swing_converges_to_the_ipopt_optimum() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = solve("problems/gait2392_swing.toml", dir.path());
+    assert_eq!(status(dir.path()), "converged");
+    let ipopt = 3.8887e-2;
+    assert!(
+        (obj - ipopt).abs() <= 2e-5 * ipopt,
+        "{obj} vs IPOPT {ipopt}"
+    );
 }
 
 #[test]
