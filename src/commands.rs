@@ -122,6 +122,11 @@ fn solve(args: SolveArgs) -> Result<()> {
             resim.verdict_line().trim_start_matches("DEVIATES: ")
         );
     }
+    if let Some(at) = &resim.path_range {
+        eprintln!(
+            "WARNING: the re-simulation leaves a fitted path's valid range at {at}; muscle lengths and moment arms there are extrapolated"
+        );
+    }
     if let (Some(src), Some(g)) = (&r.guess_sources, &args.guess) {
         println!(
             "  {}",

@@ -166,3 +166,63 @@ fn a_simulation_leaving_the_range_warns() {
     assert_eq!(code, 0, "{stdout}{err}");
     assert!(!err.contains("WARNING"), "{err}");
 }
+
+/// The solve's re-simulation check looks at the ranges too. With the path valid for
+/// y in [0.268, 0.35] m (the task ends at 0.27 m), the collocation solution stays inside (its
+/// bounds), but the open-loop re-simulation of the backward-Euler controls at N = 5
+/// undershoots: solve warns and summary.json's `resimulation.path_range` says when and where.
+/// At N = 50 it stays inside: no warning, no `path_range`.
+#[test]
+fn a_resimulation_leaving_the_range_warns() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = std::fs::read_to_string(root().join("problems/models/hanging_mass.toml")).unwrap()
+        + "\n[muscle.path.fit]\nranges = [[0.268, 0.35]]\nrms_length_error = 0.0\n\
+           max_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n";
+    std::fs::write(dir.path().join("model.toml"), model).unwrap();
+    for (n, leaves) in [(5, true), (50, false)] {
+        let text = std::fs::read_to_string(root().join("problems/hanging_mass.toml"))
+            .unwrap()
+            .replace(
+                "file = \"models/hanging_mass.toml\"",
+                "file = \"model.toml\"",
+            )
+            .replace("y = [0.2, 0.4]                  # m", "y = [0.268, 0.35]")
+            .replace("intervals = 50", &format!("intervals = {n}"));
+        let p = dir.path().join(format!("p{n}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let out = dir.path().join(format!("o{n}"));
+        let (code, stdout, err) = hilltop(
+            &[
+                "solve",
+                p.to_str().unwrap(),
+                "-q",
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{stdout}{err}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let at = &summary["resimulation"]["path_range"];
+        if leaves {
+            let at = at
+                .as_str()
+                .unwrap_or_else(|| panic!("no path_range: {summary}"));
+            assert!(
+                at.starts_with("t = ") && at.contains("`y` = 0.26") && at.contains("[0.268, 0.35]"),
+                "{at}"
+            );
+            assert!(
+                err.contains(
+                    "WARNING: the re-simulation leaves a fitted path's valid range at t = "
+                ),
+                "{err}"
+            );
+        } else {
+            assert!(at.is_null(), "{at}");
+            assert!(!err.contains("valid range"), "{err}");
+        }
+    }
+}

@@ -810,6 +810,10 @@ pub struct ResimulationReport {
     pub exceeded: Vec<Judged>,
     /// Wall time \[s\].
     pub wall_s: f64,
+    /// Where the re-simulated trajectory first leaves a fitted path's valid range (time and
+    /// what; lengths and moment arms are extrapolated there); absent when it stays inside.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path_range: Option<String>,
 }
 
 impl ResimulationReport {
@@ -841,6 +845,7 @@ impl ResimulationReport {
             worst: None,
             exceeded: Vec::new(),
             wall_s: 0.0,
+            path_range: None,
         }
     }
 
@@ -977,11 +982,24 @@ pub fn resimulation_check(
             .map(|k| r.max[model.q_index(k)])
             .fold(0.0, f64::max);
         let judged = judge(&model, &dev, &p.resimulation);
-        Ok((r, dev, qmax, judged))
+        let nq = model.nq();
+        let range = r
+            .result
+            .times
+            .iter()
+            .zip(&r.result.states)
+            .find_map(|(&t, x)| {
+                model
+                    .body()
+                    .path_range_violation(&x[..nq])
+                    .map(|v| format!("t = {t} s: {v}"))
+            });
+        Ok((r, dev, qmax, judged, range))
     })();
     rep.wall_s = start.elapsed().as_secs_f64();
     match outcome {
-        Ok((r, dev, qmax, (worst, exceeded))) => {
+        Ok((r, dev, qmax, (worst, exceeded), range)) => {
+            rep.path_range = range;
             rep.deviation = dev;
             rep.worst = worst;
             rep.exceeded = exceeded;
