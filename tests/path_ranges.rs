@@ -13,9 +13,16 @@ use common::{hilltop, root};
 /// problems/hanging_mass.toml on a model whose path is valid for y in [0.25, 0.35] m, with the
 /// `y` bounds line replaced by `bounds` (empty: the model's coordinate range [0.2, 0.4]).
 fn problem(dir: &Path, bounds: &str) -> std::path::PathBuf {
+    problem_in(dir, "[0.25, 0.35]", bounds, 50)
+}
+
+/// [`problem`] with the path's valid range `range` and `intervals` mesh intervals.
+fn problem_in(dir: &Path, range: &str, bounds: &str, intervals: usize) -> std::path::PathBuf {
     let model = std::fs::read_to_string(root().join("problems/models/hanging_mass.toml")).unwrap()
-        + "\n[muscle.path.fit]\nranges = [[0.25, 0.35]]\nrms_length_error = 0.0\n\
-           max_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n";
+        + &format!(
+            "\n[muscle.path.fit]\nranges = [{range}]\nrms_length_error = 0.0\n\
+             max_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n"
+        );
     std::fs::write(dir.join("model.toml"), model).unwrap();
     let text = std::fs::read_to_string(root().join("problems/hanging_mass.toml"))
         .unwrap()
@@ -23,10 +30,29 @@ fn problem(dir: &Path, bounds: &str) -> std::path::PathBuf {
             "file = \"models/hanging_mass.toml\"",
             "file = \"model.toml\"",
         )
-        .replace("y = [0.2, 0.4]                  # m", bounds);
-    let p = dir.join("p.toml");
+        .replace("y = [0.2, 0.4]                  # m", bounds)
+        .replace("intervals = 50", &format!("intervals = {intervals}"));
+    let p = dir.join(format!("p{intervals}.toml"));
     std::fs::write(&p, text).unwrap();
     p
+}
+
+/// `hilltop solve P -q -o OUT` (must exit 0): its stderr and summary.json.
+fn solve(dir: &Path, p: &Path, out: &Path) -> (String, serde_json::Value) {
+    let (code, o, e) = hilltop(
+        &[
+            "solve",
+            p.to_str().unwrap(),
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir,
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    let summary =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (e, summary)
 }
 
 const WARNING: &str = "warning: phase `hanging_mass`: bounds [0.2, 0.4] of `y` tightened to \
@@ -58,20 +84,7 @@ fn wider_bounds_are_tightened_with_a_warning() {
     }
     // The solve records the warning in summary.json (`warnings`).
     let p = problem(dir.path(), "y = [0.2, 0.4]");
-    let out = dir.path().join("out");
-    let (code, o, e) = hilltop(
-        &[
-            "solve",
-            p.to_str().unwrap(),
-            "-q",
-            "-o",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert_eq!(code, 0, "{o}{e}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (_, summary) = solve(dir.path(), &p, &dir.path().join("out"));
     let expected = WARNING
         .trim_start_matches("warning: ")
         .trim_end_matches('\n');
@@ -98,7 +111,7 @@ fn bounds_outside_the_range_are_an_input_error() {
     );
     let (code, _, err) = hilltop(&["check", p.to_str().unwrap()], dir.path());
     assert_eq!(code, 3, "{err}");
-    assert!(err.contains("p.toml:27:"), "{err}");
+    assert!(err.contains("p50.toml:27:"), "{err}");
     // Two paths valid in ranges that do not overlap: no bound keeps both valid.
     let p = problem(dir.path(), "y = [0.2, 0.4]");
     let model = std::fs::read_to_string(dir.path().join("model.toml")).unwrap();
@@ -175,36 +188,9 @@ fn a_simulation_leaving_the_range_warns() {
 #[test]
 fn a_resimulation_leaving_the_range_warns() {
     let dir = tempfile::tempdir().unwrap();
-    let model = std::fs::read_to_string(root().join("problems/models/hanging_mass.toml")).unwrap()
-        + "\n[muscle.path.fit]\nranges = [[0.268, 0.35]]\nrms_length_error = 0.0\n\
-           max_length_error = 0.0\nrms_moment_arm_error = 0.0\nmax_moment_arm_error = 0.0\n";
-    std::fs::write(dir.path().join("model.toml"), model).unwrap();
     for (n, leaves) in [(5, true), (50, false)] {
-        let text = std::fs::read_to_string(root().join("problems/hanging_mass.toml"))
-            .unwrap()
-            .replace(
-                "file = \"models/hanging_mass.toml\"",
-                "file = \"model.toml\"",
-            )
-            .replace("y = [0.2, 0.4]                  # m", "y = [0.268, 0.35]")
-            .replace("intervals = 50", &format!("intervals = {n}"));
-        let p = dir.path().join(format!("p{n}.toml"));
-        std::fs::write(&p, text).unwrap();
-        let out = dir.path().join(format!("o{n}"));
-        let (code, stdout, err) = hilltop(
-            &[
-                "solve",
-                p.to_str().unwrap(),
-                "-q",
-                "-o",
-                out.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
-        assert_eq!(code, 0, "{stdout}{err}");
-        let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                .unwrap();
+        let p = problem_in(dir.path(), "[0.268, 0.35]", "y = [0.268, 0.35]", n);
+        let (err, summary) = solve(dir.path(), &p, &dir.path().join(format!("o{n}")));
         let at = &summary["resimulation"]["path_range"];
         if leaves {
             let at = at
