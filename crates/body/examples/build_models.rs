@@ -393,6 +393,20 @@ fn gait2d() {
                 n => (n.to_string(), [0.0; 3]),
             }
         };
+        // The source's points on the merged bodies (moving points at their default location):
+        // the via-point path itself, or what a fitted path draws.
+        let points: Vec<PathPointDesc> = m
+            .points
+            .iter()
+            .map(|p| {
+                let (body, off) = map_body(&p.body);
+                PathPointDesc {
+                    body,
+                    location: [p.location[0] + off[0], p.location[1] + off[1]],
+                    z: p.location[2] + off[2],
+                }
+            })
+            .collect();
         let path = if let Some((coords, ranges, degree)) = fit_spec.get(base) {
             let names: Vec<String> = coords.iter().map(|c| format!("{c}_{side}")).collect();
             let q0 = model.default_coordinates();
@@ -412,22 +426,11 @@ fn gait2d() {
                     m.length(&model, &qq)
                 },
             );
-            let fit = fit.unwrap();
+            let mut fit = fit.unwrap();
             fits.push((m.name.clone(), fit.report.clone()));
+            fit.path.display = points;
             PathDesc::Polynomial(fit.path)
         } else {
-            let points = m
-                .points
-                .iter()
-                .map(|p| {
-                    let (body, off) = map_body(&p.body);
-                    PathPointDesc {
-                        body,
-                        location: [p.location[0] + off[0], p.location[1] + off[1]],
-                        z: p.location[2] + off[2],
-                    }
-                })
-                .collect();
             PathDesc::ViaPoints { points }
         };
         mdescs.push(muscle_desc(m, path));

@@ -282,6 +282,10 @@ pub struct PolynomialPathDesc {
     /// ([`crate::Muscle::valid_ranges`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<FitInfo>,
+    /// Points drawn by `hilltop animate` (the replaced geometry's path points, origin to
+    /// insertion); never used for the length. Empty: the path is not drawn.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub display: Vec<PathPointDesc>,
 }
 
 /// One term `a_i prod_j q_j^p_ij`.

@@ -264,6 +264,8 @@ pub fn fit_polynomial_path(
             rms_moment_arm_error: report.rms_moment_arm_error,
             max_moment_arm_error: report.max_moment_arm_error,
         }),
+        // The caller knows the replaced geometry (if any) and adds its points for drawing.
+        display: Vec::new(),
     };
     Ok(PolynomialFit { path, report })
 }

@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use crate::Scalar;
 use crate::desc::{
     ContactParams, GROUND, JointType, LimitDesc, ModelDescription, MuscleDesc, PathDesc,
+    PathPointDesc,
 };
 use crate::error::ModelError;
 use crate::spatial::{Pose, Twist, rotation_twist, translation_twist};
@@ -146,6 +147,9 @@ pub struct Muscle {
     pub(crate) path: Path,
     pub(crate) deps: Vec<usize>,
     pub(crate) valid: Vec<PathRange>,
+    /// Points drawn for a polynomial path (`[muscle.path] display`): reference body and points,
+    /// as a via-point path's; `None`: not drawn.
+    pub(crate) display: Option<(Option<usize>, Vec<ViaPoint>)>,
 }
 
 /// Where a muscle path is valid along one coordinate: a fitted polynomial path holds its fit
@@ -527,34 +531,7 @@ impl Model {
                 (Path::Polynomial { coordinates, terms }, deps)
             }
             PathDesc::ViaPoints { points } => {
-                let bodies: Vec<Option<usize>> = points
-                    .iter()
-                    .map(|p| {
-                        if p.body == GROUND {
-                            None
-                        } else {
-                            Some(self.body_index[&p.body])
-                        }
-                    })
-                    .collect();
-                let reference = bodies
-                    .iter()
-                    .skip(1)
-                    .fold(bodies[0], |acc, &b| self.common_ancestor(acc, b));
-                let mut deps = Vec::new();
-                let pts = points
-                    .iter()
-                    .zip(&bodies)
-                    .map(|(p, &b)| {
-                        let chain = self.chain_between(reference, b);
-                        deps.extend(self.chain_dofs(&chain));
-                        ViaPoint {
-                            local: p.location,
-                            z: b.map_or(0.0, |b| self.bodies[b].z) + p.z,
-                            chain,
-                        }
-                    })
-                    .collect();
+                let (reference, pts, deps) = self.compile_points(points);
                 (
                     Path::ViaPoints {
                         reference,
@@ -564,6 +541,13 @@ impl Model {
                 )
             }
         };
+        let display = match &m.path {
+            PathDesc::Polynomial(p) if p.display.len() >= 2 => {
+                let (reference, pts, _) = self.compile_points(&p.display);
+                Some((reference, pts))
+            }
+            _ => None,
+        };
         deps.sort_unstable();
         deps.dedup();
         Muscle {
@@ -572,7 +556,45 @@ impl Model {
             path,
             deps,
             valid,
+            display,
         }
+    }
+
+    /// Path points on bodies, frozen: their lowest common ancestor (`None`: ground), the points
+    /// with their joint chains from it, and the coordinates those chains cross.
+    fn compile_points(
+        &self,
+        points: &[PathPointDesc],
+    ) -> (Option<usize>, Vec<ViaPoint>, Vec<usize>) {
+        let bodies: Vec<Option<usize>> = points
+            .iter()
+            .map(|p| {
+                if p.body == GROUND {
+                    None
+                } else {
+                    Some(self.body_index[&p.body])
+                }
+            })
+            .collect();
+        let reference = bodies
+            .iter()
+            .skip(1)
+            .fold(bodies[0], |acc, &b| self.common_ancestor(acc, b));
+        let mut deps = Vec::new();
+        let pts = points
+            .iter()
+            .zip(&bodies)
+            .map(|(p, &b)| {
+                let chain = self.chain_between(reference, b);
+                deps.extend(self.chain_dofs(&chain));
+                ViaPoint {
+                    local: p.location,
+                    z: b.map_or(0.0, |b| self.bodies[b].z) + p.z,
+                    chain,
+                }
+            })
+            .collect();
+        (reference, pts, deps)
     }
 
     /// Bodies from `b` up to the root, `b` first (empty for ground).

@@ -110,12 +110,15 @@ impl Model {
     }
 
     /// Ground-frame positions `[x, y, z]` \[m\] of muscle m's path points at `q`, origin to
-    /// insertion (z is the constant out-of-plane coordinate), for drawing; `None` for moment-arm
-    /// and polynomial paths, which have no geometry. The 3D polyline's length is
-    /// [`Model::muscle_length`].
+    /// insertion (z is the constant out-of-plane coordinate), for drawing. Via-point paths: the
+    /// 3D polyline whose length is [`Model::muscle_length`]. Polynomial paths: their `display`
+    /// points (the replaced geometry, drawn only); `None` without them and for moment-arm paths.
     pub fn muscle_path_points(&self, m: usize, q: &[f64]) -> Option<Vec<[f64; 3]>> {
-        let Path::ViaPoints { reference, points } = &self.muscles[m].path else {
-            return None;
+        let mu = &self.muscles[m];
+        let (reference, points) = match (&mu.path, &mu.display) {
+            (Path::ViaPoints { reference, points }, _) => (reference, points),
+            (_, Some((reference, points))) => (reference, points),
+            _ => return None,
         };
         let start = match reference {
             Some(b) => self.body_pose(q, *b),

@@ -72,6 +72,32 @@ fn known_list<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
     }
 }
 
+/// Path points (`what` names them in messages, e.g. "path point"): known bodies, finite values.
+fn check_points(
+    points: &[crate::desc::PathPointDesc],
+    what: &str,
+    body_names: &HashSet<&str>,
+    d: &ModelDescription,
+    w: &dyn Fn(&str) -> String,
+) -> Result<(), ModelError> {
+    for (i, p) in points.iter().enumerate() {
+        if p.body != GROUND && !body_names.contains(p.body.as_str()) {
+            return Err(ModelError::UnknownName {
+                kind: "body",
+                name: p.body.clone(),
+                context: w(&format!("{what} {i}")),
+                known: format!(
+                    "ground, {}",
+                    known_list(d.bodies.iter().map(|b| b.name.as_str()))
+                ),
+            });
+        }
+        finite(w(&format!("{what} {i} location")), &p.location)?;
+        finite(w(&format!("{what} {i} z")), &[p.z])?;
+    }
+    Ok(())
+}
+
 pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
     finite("gravity", &d.gravity)?;
 
@@ -335,6 +361,14 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                         ));
                     }
                 }
+                if p.display.len() == 1 {
+                    return Err(ModelError::invalid(
+                        w("polynomial path display"),
+                        "1 point",
+                        "none, or at least 2 points (origin and insertion)",
+                    ));
+                }
+                check_points(&p.display, "display point", &body_names, d, &w)?;
                 if let Some(fit) = &p.fit {
                     if fit.ranges.len() != p.coordinates.len() {
                         return Err(ModelError::invalid(
@@ -362,21 +396,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                         "at least 2 points (origin and insertion)",
                     ));
                 }
-                for (i, p) in points.iter().enumerate() {
-                    if p.body != GROUND && !body_names.contains(p.body.as_str()) {
-                        return Err(ModelError::UnknownName {
-                            kind: "body",
-                            name: p.body.clone(),
-                            context: w(&format!("path point {i}")),
-                            known: format!(
-                                "ground, {}",
-                                known_list(d.bodies.iter().map(|b| b.name.as_str()))
-                            ),
-                        });
-                    }
-                    finite(w(&format!("path point {i} location")), &p.location)?;
-                    finite(w(&format!("path point {i} z")), &[p.z])?;
-                }
+                check_points(points, "path point", &body_names, d, &w)?;
             }
         }
     }

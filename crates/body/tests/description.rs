@@ -143,6 +143,19 @@ fn validation_names_what_is_wrong_and_what_is_expected() {
             "polynomial path fit ranges: found 0 ranges, expected one per coordinate (1)",
         ),
         (
+            // Display points (drawn only) on an unknown body, and a single display point.
+            format!(
+                "{BASE}\n[[muscle]]\nname = \"m\"\nf_max = 100.0\nl_opt = 0.1\nl_slack = 0.2\n[muscle.path]\ntype = \"polynomial\"\ncoordinates = [\"q1\"]\nterms = [{{ coefficient = 1.0, exponents = [1] }}]\ndisplay = [{{ body = \"a\", location = [0.0, 0.0] }}, {{ body = \"c\", location = [0.0, -0.1] }}]\n"
+            ),
+            "muscle `m`: display point 1: unknown body `c` (known: ground, a, b)",
+        ),
+        (
+            format!(
+                "{BASE}\n[[muscle]]\nname = \"m\"\nf_max = 100.0\nl_opt = 0.1\nl_slack = 0.2\n[muscle.path]\ntype = \"polynomial\"\ncoordinates = [\"q1\"]\nterms = [{{ coefficient = 1.0, exponents = [1] }}]\ndisplay = [{{ body = \"a\", location = [0.0, 0.0] }}]\n"
+            ),
+            "muscle `m`: polynomial path display: found 1 point, expected none, or at least 2 points",
+        ),
+        (
             format!(
                 "{BASE}\n[[contact]]\nname = \"c\"\nbody = \"b\"\nlocation = [0.0, 0.0]\nlaw = {{ smoothing = 0.0 }}\n"
             ),

@@ -719,7 +719,8 @@ fn reference_kinematics_and_grf_load() {
 /// `muscle_path_points` (drawn by `hilltop animate`) against two independent routes: each point
 /// is the model file's point mapped by `point_position` (the body's ground pose), and the 3D
 /// polyline through them has the path length `muscle_length` computes in the reference frame.
-/// Paths without geometry return `None`.
+/// Polynomial paths give their display points (mapped alike; their polyline is not the length),
+/// paths without geometry `None`.
 #[test]
 fn muscle_path_points_lie_on_the_bodies_and_give_the_length() {
     let mut rng = Rng(0x5eed_a11e);
@@ -740,11 +741,15 @@ fn muscle_path_points_lie_on_the_bodies_and_give_the_length() {
             let q: Vec<f64> = ranges.iter().map(|r| rng.range(*r)).collect();
             for (m, desc) in model.description().muscles.iter().enumerate() {
                 let pts = model.muscle_path_points(m, &q);
-                let PathDesc::ViaPoints { points } = &desc.path else {
-                    assert!(pts.is_none(), "{name}/{}: no geometry", desc.name);
-                    continue;
+                let (points, measured) = match &desc.path {
+                    PathDesc::ViaPoints { points } => (points, true),
+                    PathDesc::Polynomial(p) if !p.display.is_empty() => (&p.display, false),
+                    _ => {
+                        assert!(pts.is_none(), "{name}/{}: no geometry", desc.name);
+                        continue;
+                    }
                 };
-                let pts = pts.expect("via points have geometry");
+                let pts = pts.expect("via and display points have geometry");
                 assert_eq!(pts.len(), points.len());
                 for (p, d) in pts.iter().zip(points) {
                     let xy = if d.body == GROUND {
@@ -757,6 +762,10 @@ fn muscle_path_points_lie_on_the_bodies_and_give_the_length() {
                         "{name}/{}: {p:?} vs {xy:?}",
                         desc.name
                     );
+                }
+                if !measured {
+                    // Display points are drawn only: their polyline is not the path length.
+                    continue;
                 }
                 let length: f64 = pts
                     .windows(2)

@@ -848,6 +848,12 @@ pub fn build(
             max_moment_arm_error: report.1.max_moment_arm_error,
             reason,
         });
+        let mut path = path;
+        // Drawn (not measured) by `hilltop animate`: the source's points as via points would be.
+        let display = via_points(m);
+        if display.len() >= 2 {
+            path.display = display;
+        }
         muscles.push(muscle_desc(m, PathDesc::Polynomial(path)));
     }
     desc.muscles = muscles;

@@ -7,8 +7,9 @@
 //! * Segments: per body, lines from the body's origin (its joint) to each child joint, to its
 //!   centre of mass and to its contact spheres' centres, and between consecutive spheres of the
 //!   body (the sole of a foot).
-//! * Muscles: via-point paths as polylines (`Model::muscle_path_points`); moment-arm and
-//!   polynomial paths have no geometry and are listed in [`Scene::undrawn_muscles`].
+//! * Muscles: via-point paths, and polynomial paths through their `display` points, as
+//!   polylines (`Model::muscle_path_points`); moment-arm paths and polynomial paths without
+//!   display points have no geometry and are listed in [`Scene::undrawn_muscles`].
 //! * Contacts: force on the body from the model's contact law (`Model::contact_force`) at the
 //!   node's coordinates and speeds, applied at the sphere's lowest point: one arrow per sphere
 //!   (per-foot resultants and centres of pressure are `Model::ground_reaction` and
@@ -36,9 +37,11 @@ pub struct Scene {
     pub name: String,
     /// Body names, in model order (one segment group each).
     pub bodies: Vec<String>,
-    /// Names of the drawn muscles (via-point paths), in model order.
+    /// Names of the drawn muscles (via-point paths, polynomial paths with display points), in
+    /// model order.
     pub muscles: Vec<String>,
-    /// Muscles without geometry (moment-arm or polynomial paths): not drawn.
+    /// Muscles without geometry (moment-arm paths, polynomial paths without display points):
+    /// not drawn.
     pub undrawn_muscles: Vec<String>,
     /// Contact spheres: name and radius \[m\].
     pub contacts: Vec<(String, f64)>,
@@ -381,7 +384,22 @@ mod tests {
         assert_eq!(scene.ground, 0.0);
         assert!((scene.weight - model.total_mass() * 9.80665).abs() < 1e-9);
         assert_eq!(scene.muscles.len() + scene.undrawn_muscles.len(), 18);
-        assert_eq!(scene.undrawn_muscles.len(), 8, "the polynomial paths");
+        // The 8 polynomial paths are drawn through their display points.
+        assert!(
+            scene.undrawn_muscles.is_empty(),
+            "{:?}",
+            scene.undrawn_muscles
+        );
+        let ilio = scene
+            .muscles
+            .iter()
+            .position(|m| m == "iliopsoas_r")
+            .unwrap();
+        let pts = model
+            .muscle_path_points(model.muscle_index("iliopsoas_r").unwrap(), &q)
+            .unwrap();
+        assert_eq!(pts.len(), 5, "the source's five iliopsoas points");
+        assert_eq!(f.muscles[ilio].0.len(), pts.len());
         assert!(
             f.muscles.iter().all(|(_, a)| a.is_nan()),
             "no activation states"

@@ -258,7 +258,7 @@ pub fn html(scene: &Scene) -> String {
         String::new()
     } else {
         format!(
-            "<p class=\"note\">Not drawn (paths without geometry: moment arms or polynomials): {}</p>",
+            "<p class=\"note\">Not drawn (paths without geometry: moment arms, polynomials without display points): {}</p>",
             esc(&scene.undrawn_muscles.join(", "))
         )
     };
