@@ -106,7 +106,8 @@ pub struct SqpStats {
     pub hessian_factorizations: usize,
     /// QPs solved on the predicted active set (one LDL' each, no Clarabel call).
     pub active_set_solves: usize,
-    /// LDL' factorizations of the active-set KKT matrix (accepted or not).
+    /// LDL' factorizations of the active-set KKT matrix pattern (active-set solves and interior
+    /// steps, accepted or not).
     pub active_set_factorizations: usize,
     /// QPs Clarabel reported infeasible (each answered by an interior step, or relaxed by the
     /// feasibility QP when that fails).

@@ -105,6 +105,10 @@ pub struct SqpSolver<N: Nlp> {
     pub(crate) face_degenerate: bool,
     /// The model of the last active-set solve.
     pub(crate) face_model: crate::step::FaceModel,
+    /// `Work::g` and `Work::jv` hold the derivatives at `Work::x` (false while an evaluation
+    /// is under way or after one failed or was cancelled half-way: the final KKT error is then
+    /// not computed from half-filled arrays).
+    pub(crate) derivs_ok: bool,
 }
 
 /// Per-solve state shared by the parts of an iteration.
@@ -253,6 +257,7 @@ impl<N: Nlp> SqpSolver<N> {
             act,
             w,
             sf: 1.0,
+            derivs_ok: false,
             filter: Filter::new(f64::INFINITY),
             fp: FilterParams::default(),
             face_degenerate: false,
@@ -348,6 +353,7 @@ impl<N: Nlp> SqpSolver<N> {
 
     /// Gradient and Jacobian at the current point, scaled.
     pub(crate) fn eval_derivs(&mut self, st: &mut SqpStats) -> Result<(), String> {
+        self.derivs_ok = false;
         let x = &self.w.x;
         st.gradient_evals += 1;
         let nlp = &mut self.nlp;
@@ -370,6 +376,7 @@ impl<N: Nlp> SqpSolver<N> {
                 return Err("Jacobian contains NaN/Inf".into());
             }
         }
+        self.derivs_ok = true;
         Ok(())
     }
 
@@ -771,7 +778,7 @@ impl<N: Nlp> SqpSolver<N> {
 
     /// Builds the solution (unscaled) from the current work vectors.
     fn finish(&mut self, status: SqpStatus, f_scaled: f64, mut run: Run) -> SqpSolution {
-        let kkt = if f_scaled.is_nan() {
+        let kkt = if f_scaled.is_nan() || !self.derivs_ok {
             KktResiduals {
                 overall: f64::NAN,
                 ..Default::default()

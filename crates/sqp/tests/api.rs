@@ -696,3 +696,79 @@ fn cancel_flag_stops_inside_a_qp_solve() {
         assert!((a - b).abs() < 1e-12, "{a} vs {b}");
     }
 }
+
+/// HS71 whose second Jacobian evaluation (at the first accepted point) fills half its values,
+/// then sets the cancel flag and fails, as an NLP that checks the flag inside an evaluation does.
+struct CancelInJacobian {
+    inner: DenseNlp,
+    flag: Arc<AtomicBool>,
+    calls: usize,
+}
+
+impl Nlp for CancelInJacobian {
+    fn num_variables(&self) -> usize {
+        self.inner.num_variables()
+    }
+    fn num_constraints(&self) -> usize {
+        self.inner.num_constraints()
+    }
+    fn variable_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        self.inner.variable_bounds(l, u)
+    }
+    fn constraint_bounds(&self, l: &mut [f64], u: &mut [f64]) {
+        self.inner.constraint_bounds(l, u)
+    }
+    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
+        self.inner.objective(x)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.gradient(x, g)
+    }
+    fn constraints(&mut self, x: &[f64], c: &mut [f64]) -> Result<(), EvalError> {
+        self.inner.constraints(x, c)
+    }
+    fn jacobian_pattern(&self) -> CscPattern {
+        self.inner.jacobian_pattern()
+    }
+    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), EvalError> {
+        self.calls += 1;
+        if self.calls == 2 {
+            let half = v.len() / 2;
+            v[..half].fill(1e3);
+            self.flag.store(true, Ordering::Relaxed);
+            return Err(EvalError("cancelled".into()));
+        }
+        self.inner.jacobian_values(x, v)
+    }
+    fn hessian_pattern(&self) -> CscPattern {
+        self.inner.hessian_pattern()
+    }
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), EvalError> {
+        self.inner.hessian_values(x, sigma, lambda, v)
+    }
+}
+
+/// A cancel inside a derivative evaluation stops the run (UserStop) without a KKT error computed
+/// from the half-filled Jacobian: it is reported as NaN (unknown), not as a number.
+#[test]
+fn cancel_inside_a_jacobian_evaluation_reports_no_kkt_error() {
+    let flag = Arc::new(AtomicBool::new(false));
+    let nlp = CancelInJacobian {
+        inner: hs071(),
+        flag: flag.clone(),
+        calls: 0,
+    };
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    s.set_cancel_flag(flag.clone());
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::UserStop);
+    assert_eq!(sol.stats.iterations, 1, "{:?}", sol.stats);
+    assert!(sol.kkt.overall.is_nan(), "{:?}", sol.kkt);
+    assert!(sol.objective.is_finite());
+}
