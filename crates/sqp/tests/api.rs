@@ -621,14 +621,37 @@ fn unconstrained_without_bounds() {
     );
 }
 
-/// Delegates to an NLP and sets a flag when the Hessian is first evaluated, i.e. after the
-/// iteration's checkpoint and just before its QP.
-struct FlagAtHessian<N> {
+/// When [`SetsFlag`] sets the cancel flag.
+#[derive(Clone, Copy, PartialEq)]
+enum Trigger {
+    /// At the first Hessian evaluation, i.e. after the iteration's checkpoint and just before
+    /// its QP.
+    Hessian,
+    /// Inside the second Jacobian evaluation (at the first accepted point): it fills half its
+    /// values, sets the flag and fails, as an NLP that checks the flag inside an evaluation does.
+    SecondJacobian,
+}
+
+/// Delegates to an NLP and sets a cancel flag at `trigger`.
+struct SetsFlag<N> {
     inner: N,
     flag: Arc<AtomicBool>,
+    trigger: Trigger,
+    jacobians: usize,
 }
 
-impl<N: Nlp> Nlp for FlagAtHessian<N> {
+impl<N> SetsFlag<N> {
+    fn new(inner: N, flag: &Arc<AtomicBool>, trigger: Trigger) -> Self {
+        SetsFlag {
+            inner,
+            flag: flag.clone(),
+            trigger,
+            jacobians: 0,
+        }
+    }
+}
+
+impl<N: Nlp> Nlp for SetsFlag<N> {
     fn num_variables(&self) -> usize {
         self.inner.num_variables()
     }
@@ -654,85 +677,8 @@ impl<N: Nlp> Nlp for FlagAtHessian<N> {
         self.inner.jacobian_pattern()
     }
     fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), EvalError> {
-        self.inner.jacobian_values(x, v)
-    }
-    fn hessian_pattern(&self) -> CscPattern {
-        self.inner.hessian_pattern()
-    }
-    fn hessian_values(
-        &mut self,
-        x: &[f64],
-        sigma: f64,
-        lambda: &[f64],
-        v: &mut [f64],
-    ) -> Result<(), EvalError> {
-        self.flag.store(true, Ordering::Relaxed);
-        self.inner.hessian_values(x, sigma, lambda, v)
-    }
-}
-
-#[test]
-fn cancel_flag_stops_inside_a_qp_solve() {
-    // Set between the iteration's checkpoint and its QP: only Clarabel's per-iteration
-    // callback can see it before the QP ends (without it the solve would stop one iteration
-    // later, at the next checkpoint, with the checkpoint's message).
-    let flag = Arc::new(AtomicBool::new(false));
-    let nlp = FlagAtHessian {
-        inner: hs071(),
-        flag: flag.clone(),
-    };
-    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
-    s.set_cancel_flag(flag.clone());
-    let sol = s.solve(&HS071_X0, None).unwrap();
-    assert_eq!(sol.status, SqpStatus::UserStop);
-    assert!(
-        sol.diagnostics.message.contains("during a QP solve"),
-        "{}",
-        sol.diagnostics.message
-    );
-    assert!(sol.stats.qp_iterations <= 1, "{}", sol.stats.qp_iterations);
-    // The returned point is the start (projected), not a partial QP step.
-    for (a, b) in sol.x.iter().zip(HS071_X0.iter()) {
-        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
-    }
-}
-
-/// HS71 whose second Jacobian evaluation (at the first accepted point) fills half its values,
-/// then sets the cancel flag and fails, as an NLP that checks the flag inside an evaluation does.
-struct CancelInJacobian {
-    inner: DenseNlp,
-    flag: Arc<AtomicBool>,
-    calls: usize,
-}
-
-impl Nlp for CancelInJacobian {
-    fn num_variables(&self) -> usize {
-        self.inner.num_variables()
-    }
-    fn num_constraints(&self) -> usize {
-        self.inner.num_constraints()
-    }
-    fn variable_bounds(&self, l: &mut [f64], u: &mut [f64]) {
-        self.inner.variable_bounds(l, u)
-    }
-    fn constraint_bounds(&self, l: &mut [f64], u: &mut [f64]) {
-        self.inner.constraint_bounds(l, u)
-    }
-    fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
-        self.inner.objective(x)
-    }
-    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), EvalError> {
-        self.inner.gradient(x, g)
-    }
-    fn constraints(&mut self, x: &[f64], c: &mut [f64]) -> Result<(), EvalError> {
-        self.inner.constraints(x, c)
-    }
-    fn jacobian_pattern(&self) -> CscPattern {
-        self.inner.jacobian_pattern()
-    }
-    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), EvalError> {
-        self.calls += 1;
-        if self.calls == 2 {
+        self.jacobians += 1;
+        if self.trigger == Trigger::SecondJacobian && self.jacobians == 2 {
             let half = v.len() / 2;
             v[..half].fill(1e3);
             self.flag.store(true, Ordering::Relaxed);
@@ -750,7 +696,33 @@ impl Nlp for CancelInJacobian {
         lambda: &[f64],
         v: &mut [f64],
     ) -> Result<(), EvalError> {
+        if self.trigger == Trigger::Hessian {
+            self.flag.store(true, Ordering::Relaxed);
+        }
         self.inner.hessian_values(x, sigma, lambda, v)
+    }
+}
+
+#[test]
+fn cancel_flag_stops_inside_a_qp_solve() {
+    // Set between the iteration's checkpoint and its QP: only Clarabel's per-iteration
+    // callback can see it before the QP ends (without it the solve would stop one iteration
+    // later, at the next checkpoint, with the checkpoint's message).
+    let flag = Arc::new(AtomicBool::new(false));
+    let nlp = SetsFlag::new(hs071(), &flag, Trigger::Hessian);
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    s.set_cancel_flag(flag.clone());
+    let sol = s.solve(&HS071_X0, None).unwrap();
+    assert_eq!(sol.status, SqpStatus::UserStop);
+    assert!(
+        sol.diagnostics.message.contains("during a QP solve"),
+        "{}",
+        sol.diagnostics.message
+    );
+    assert!(sol.stats.qp_iterations <= 1, "{}", sol.stats.qp_iterations);
+    // The returned point is the start (projected), not a partial QP step.
+    for (a, b) in sol.x.iter().zip(HS071_X0.iter()) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
     }
 }
 
@@ -759,11 +731,7 @@ impl Nlp for CancelInJacobian {
 #[test]
 fn cancel_inside_a_jacobian_evaluation_reports_no_kkt_error() {
     let flag = Arc::new(AtomicBool::new(false));
-    let nlp = CancelInJacobian {
-        inner: hs071(),
-        flag: flag.clone(),
-        calls: 0,
-    };
+    let nlp = SetsFlag::new(hs071(), &flag, Trigger::SecondJacobian);
     let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
     s.set_cancel_flag(flag.clone());
     let sol = s.solve(&HS071_X0, None).unwrap();
