@@ -1128,8 +1128,9 @@ impl<N: Nlp> SqpSolver<N> {
     /// 1e-6 (relative) of a bound left out of the fit (an interior-point solution stops short
     /// of its bounds), and their bound multipliers from the rest of the stationarity residual;
     /// a variable or row whose multiplier comes out with the wrong sign for its bound is put
-    /// back into (variable) or taken out of (row) the fit (a few passes). Kept only if the KKT test passes; otherwise the equality multipliers are
-    /// restored and the bound multipliers zero, so no other start changes.
+    /// back into (variable) or taken out of (row) the fit (a few passes). Kept only if the KKT
+    /// test passes; otherwise the equality multipliers are restored and the bound multipliers
+    /// zero, so no other start changes.
     pub(crate) fn certify_start(&mut self, run: &mut Run) -> bool {
         const NEAR: f64 = 1e-6;
         const PASSES: usize = 4;
@@ -1137,24 +1138,14 @@ impl<N: Nlp> SqpSolver<N> {
         let lam = self.w.lam.clone();
         let sb = &self.scaled;
         let x = &self.w.x;
-        let lower: Vec<bool> = (0..n)
-            .map(|j| x[j] <= sb.xl[j] + NEAR * sb.xl[j].abs().max(1.0))
-            .collect();
-        let upper: Vec<bool> = (0..n)
-            .map(|j| x[j] >= sb.xu[j] - NEAR * sb.xu[j].abs().max(1.0))
-            .collect();
+        let (lower, upper) = near_bounds(x, &sb.xl, &sb.xu, NEAR);
         let mut out: Vec<bool> = (0..n).map(|j| lower[j] || upper[j]).collect();
         // Rows: the equalities, and the inequalities at one of their bounds (then lambda < 0
         // at the lower, > 0 at the upper bound).
         let m = self.m;
         let c = &self.w.c;
         let equality: Vec<bool> = (0..m).map(|i| self.act.ca[i] == 2).collect();
-        let row_lower: Vec<bool> = (0..m)
-            .map(|i| c[i] <= sb.cl[i] + NEAR * sb.cl[i].abs().max(1.0))
-            .collect();
-        let row_upper: Vec<bool> = (0..m)
-            .map(|i| c[i] >= sb.cu[i] - NEAR * sb.cu[i].abs().max(1.0))
-            .collect();
+        let (row_lower, row_upper) = near_bounds(c, &sb.cl, &sb.cu, NEAR);
         let mut fitted: Vec<bool> = (0..m)
             .map(|i| equality[i] || row_lower[i] || row_upper[i])
             .collect();
@@ -1165,13 +1156,7 @@ impl<N: Nlp> SqpSolver<N> {
             let mut changed = false;
             for i in 0..m {
                 let l = self.w.lam[i];
-                let fits = equality[i]
-                    || match (row_lower[i], row_upper[i]) {
-                        (true, true) => true,
-                        (true, false) => l <= 0.0,
-                        (false, true) => l >= 0.0,
-                        (false, false) => false,
-                    };
+                let fits = equality[i] || sign_fits(row_lower[i], row_upper[i], l);
                 if fitted[i] && !fits {
                     fitted[i] = false;
                     self.w.lam[i] = 0.0;
@@ -1182,13 +1167,7 @@ impl<N: Nlp> SqpSolver<N> {
             crate::sparse::jt_mul_add(&self.jp, &self.w.jv, &self.w.lam, &mut r);
             for j in 0..n {
                 let z = -r[j];
-                // z < 0 holds x at its lower bound, z > 0 at its upper one (KKT convention)
-                let fits = match (lower[j], upper[j]) {
-                    (true, true) => true,
-                    (true, false) => z <= 0.0,
-                    (false, true) => z >= 0.0,
-                    (false, false) => false,
-                };
+                let fits = sign_fits(lower[j], upper[j], z);
                 self.w.zx[j] = if out[j] && fits { z } else { 0.0 };
                 if out[j] && !fits {
                     out[j] = false;
@@ -1299,5 +1278,29 @@ impl<N: Nlp> SqpSolver<N> {
         self.w.cq.copy_from_slice(&sol[n..]);
         let resid = self.w.cq.iter().map(|v| v.abs()).sum::<f64>();
         Ok((resid, theta))
+    }
+}
+
+/// Which entries of `v` lie within `near` (relative, at least absolute) of their lower and of
+/// their upper bound.
+fn near_bounds(v: &[f64], lo: &[f64], hi: &[f64], near: f64) -> (Vec<bool>, Vec<bool>) {
+    let lower = (0..v.len())
+        .map(|i| v[i] <= lo[i] + near * lo[i].abs().max(1.0))
+        .collect();
+    let upper = (0..v.len())
+        .map(|i| v[i] >= hi[i] - near * hi[i].abs().max(1.0))
+        .collect();
+    (lower, upper)
+}
+
+/// Whether a multiplier has the sign that holds its variable or row at the bound it is near
+/// (KKT convention: negative at a lower, positive at an upper bound; either at both, an
+/// equality; none away from both).
+fn sign_fits(at_lower: bool, at_upper: bool, mult: f64) -> bool {
+    match (at_lower, at_upper) {
+        (true, true) => true,
+        (true, false) => mult <= 0.0,
+        (false, true) => mult >= 0.0,
+        (false, false) => false,
     }
 }
