@@ -3,7 +3,7 @@
 //! gait2392 models pass `hilltop check`; bad input exits with code 3 and names the line.
 
 mod common;
-use common::{hilltop, root};
+use common::{hilltop, root, solve_quiet, summary};
 
 /// Imports `osim` (relative to the repo root) with extra arguments into `dir/name.toml`.
 fn import(dir: &std::path::Path, osim: &str, name: &str, extra: &[&str]) -> std::path::PathBuf {
@@ -37,17 +37,10 @@ fn problem_with(
     p.to_str().unwrap().to_string()
 }
 
-fn objective(out: &std::path::Path) -> f64 {
-    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["objective"].as_f64().unwrap()
-}
-
+/// Solves `file` (relative to the repo root) into `out`: the objective.
 fn solve(file: &str, out: &std::path::Path) -> f64 {
-    let o = out.to_str().unwrap();
-    let (code, stdout, stderr) = hilltop(&["solve", file, "-o", o, "-q"], &root());
-    assert_eq!(code, 0, "{stdout}\n{stderr}");
-    objective(out)
+    let (_, summary) = solve_quiet(std::path::Path::new(file), out, &root());
+    summary["objective"].as_f64().unwrap()
 }
 
 #[test]
@@ -146,17 +139,11 @@ fn shipped_imported_models_are_current() {
     }
 }
 
-fn status(out: &std::path::Path) -> String {
-    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["status"].as_str().unwrap().to_string()
-}
-
 #[test]
 fn leg6dof9musc_swing_converges() {
     let dir = tempfile::tempdir().unwrap();
     let obj = solve("problems/leg6dof9musc_swing.toml", dir.path());
-    assert_eq!(status(dir.path()), "converged");
+    assert_eq!(summary(dir.path())["status"], "converged");
     assert!(obj > 0.0 && obj < 0.05, "{obj}");
 }
 
@@ -167,7 +154,7 @@ fn leg6dof9musc_swing_converges() {
 fn gait2392_swing_converges_to_the_ipopt_optimum() {
     let dir = tempfile::tempdir().unwrap();
     let obj = solve("problems/gait2392_swing.toml", dir.path());
-    assert_eq!(status(dir.path()), "converged");
+    assert_eq!(summary(dir.path())["status"], "converged");
     let ipopt = 3.8887e-2;
     assert!(
         (obj - ipopt).abs() <= 2e-5 * ipopt,

@@ -8,7 +8,7 @@
 use std::path::Path;
 
 mod common;
-use common::{hilltop, root};
+use common::{hilltop, root, solve_quiet};
 
 /// problems/hanging_mass.toml on a model whose path is valid for y in [0.25, 0.35] m, with the
 /// `y` bounds line replaced by `bounds` (empty: the model's coordinate range [0.2, 0.4]).
@@ -35,24 +35,6 @@ fn problem_in(dir: &Path, range: &str, bounds: &str, intervals: usize) -> std::p
     let p = dir.join(format!("p{intervals}.toml"));
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// `hilltop solve P -q -o OUT` (must exit 0): its stderr and summary.json.
-fn solve(dir: &Path, p: &Path, out: &Path) -> (String, serde_json::Value) {
-    let (code, o, e) = hilltop(
-        &[
-            "solve",
-            p.to_str().unwrap(),
-            "-q",
-            "-o",
-            out.to_str().unwrap(),
-        ],
-        dir,
-    );
-    assert_eq!(code, 0, "{o}{e}");
-    let summary =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    (e, summary)
 }
 
 const WARNING: &str = "warning: phase `hanging_mass`: bounds [0.2, 0.4] of `y` tightened to \
@@ -84,7 +66,7 @@ fn wider_bounds_are_tightened_with_a_warning() {
     }
     // The solve records the warning in summary.json (`warnings`).
     let p = problem(dir.path(), "y = [0.2, 0.4]");
-    let (_, summary) = solve(dir.path(), &p, &dir.path().join("out"));
+    let (_, summary) = solve_quiet(&p, &dir.path().join("out"), dir.path());
     let expected = WARNING
         .trim_start_matches("warning: ")
         .trim_end_matches('\n');
@@ -190,7 +172,7 @@ fn a_resimulation_leaving_the_range_warns() {
     let dir = tempfile::tempdir().unwrap();
     for (n, leaves) in [(5, true), (50, false)] {
         let p = problem_in(dir.path(), "[0.268, 0.35]", "y = [0.268, 0.35]", n);
-        let (err, summary) = solve(dir.path(), &p, &dir.path().join(format!("o{n}")));
+        let (err, summary) = solve_quiet(&p, &dir.path().join(format!("o{n}")), dir.path());
         let at = &summary["resimulation"]["path_range"];
         if leaves {
             let at = at

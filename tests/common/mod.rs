@@ -22,3 +22,24 @@ pub fn hilltop(args: &[&str], cwd: &Path) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// summary.json of a `hilltop solve` output directory.
+pub fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// `hilltop solve PROBLEM -q -o OUT` in `cwd`, which must exit 0: its stderr and summary.json.
+pub fn solve_quiet(problem: &Path, out: &Path, cwd: &Path) -> (String, serde_json::Value) {
+    let (code, o, e) = hilltop(
+        &[
+            "solve",
+            problem.to_str().unwrap(),
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        cwd,
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    (e, summary(out))
+}

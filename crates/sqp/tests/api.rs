@@ -136,25 +136,21 @@ fn warm_start_with_multipliers_and_nlp_access() {
 /// is not optimal keeps the old start (iterations as from zero multipliers).
 #[test]
 fn a_solution_as_start_is_certified_at_iteration_0() {
-    let nlp = || {
+    // min (x0 - 2)^2 + (x1 - 2)^2 with the row c = x0 + x1 in [cl, 1] and bounds (xl, xu).
+    let nlp = |name, xl: f64, xu: Vec<f64>, cl: f64| {
         let funcs = funcs!(
             f: |x| (x[0] - 2.0).powi(2) + (x[1] - 2.0).powi(2),
             c: |x, c| {
                 c[0] = x[0] + x[1];
             }
         );
-        DenseNlp::new(
-            "bound_active",
-            2,
-            1,
-            vec![-10.0, -10.0],
-            vec![0.2, 10.0],
-            vec![1.0],
-            vec![1.0],
-            funcs,
-        )
+        DenseNlp::new(name, 2, 1, vec![xl, xl], xu, vec![cl], vec![1.0], funcs)
     };
-    let mut s = SqpSolver::new(nlp(), SqpSettings::default()).unwrap();
+    let mut s = SqpSolver::new(
+        nlp("bound_active", -10.0, vec![0.2, 10.0], 1.0),
+        SqpSettings::default(),
+    )
+    .unwrap();
     let cold = s.solve(&[0.0, 0.0], None).unwrap();
     assert_eq!(cold.status, SqpStatus::Converged);
     assert!((cold.objective - 4.68).abs() < 1e-5, "{}", cold.objective);
@@ -169,25 +165,11 @@ fn a_solution_as_start_is_certified_at_iteration_0() {
     );
     // an active inequality row instead of the equality: x0 + x1 <= 1, no bounds; x* = (0.5,
     // 0.5), lambda = 3 (> 0 at the upper bound of the row)
-    let ineq = || {
-        let funcs = funcs!(
-            f: |x| (x[0] - 2.0).powi(2) + (x[1] - 2.0).powi(2),
-            c: |x, c| {
-                c[0] = x[0] + x[1];
-            }
-        );
-        DenseNlp::new(
-            "row_active",
-            2,
-            1,
-            vec![-INF, -INF],
-            vec![INF, INF],
-            vec![-INF],
-            vec![1.0],
-            funcs,
-        )
-    };
-    let mut t = SqpSolver::new(ineq(), SqpSettings::default()).unwrap();
+    let mut t = SqpSolver::new(
+        nlp("row_active", -INF, vec![INF, INF], -INF),
+        SqpSettings::default(),
+    )
+    .unwrap();
     let cold_t = t.solve(&[0.0, 0.0], None).unwrap();
     assert_eq!(cold_t.status, SqpStatus::Converged);
     let again_t = t.solve(&cold_t.x, None).unwrap();
