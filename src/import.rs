@@ -30,6 +30,10 @@ pub struct ImportArgs {
     /// `--range knee_angle_r=-1.4,0.15`; repeatable.
     #[arg(long, value_name = "NAME=MIN,MAX")]
     pub range: Vec<String>,
+    /// Set a kept coordinate's default value (rad or m), e.g. `--default pelvis_ty=0.946`;
+    /// repeatable. Only the written default changes (merging and fits use the source's pose).
+    #[arg(long = "default", value_name = "NAME=VALUE")]
+    pub defaults: Vec<String>,
     /// Fail on any warning (unsupported or dropped elements).
     #[arg(long)]
     pub strict: bool,
@@ -61,6 +65,16 @@ pub fn settings(a: &ImportArgs) -> Result<ImportSettings> {
             parse_value(v, &format!("--lock {l}"))?,
         );
     }
+    let mut defaults = BTreeMap::new();
+    for d in &a.defaults {
+        let Some((n, v)) = d.split_once('=') else {
+            bail!("--default {d}: expected NAME=VALUE");
+        };
+        defaults.insert(
+            n.trim().to_string(),
+            parse_value(v, &format!("--default {d}"))?,
+        );
+    }
     let mut ranges = BTreeMap::new();
     for r in &a.range {
         let parsed = r
@@ -80,6 +94,7 @@ pub fn settings(a: &ImportArgs) -> Result<ImportSettings> {
         plane: a.plane.as_ref().map(|_| Plane::Sagittal),
         lock,
         ranges,
+        defaults,
         strict: a.strict,
         name: a.name.clone(),
         ..Default::default()

@@ -48,6 +48,10 @@ pub struct ImportSettings {
     /// Coordinate ranges overriding the source's [rad or m]; fitted paths are fitted over the
     /// model's ranges, so this is also the fit range.
     pub ranges: BTreeMap<String, [f64; 2]>,
+    /// Default values of kept coordinates [rad or m] overriding the source's (e.g. a floating
+    /// base's height, so the model's default pose stands on the ground). Only the written
+    /// defaults change: body merging and path fits use the source's pose.
+    pub defaults: BTreeMap<String, f64>,
     /// Warnings become an error ([`OsimError::Strict`]).
     pub strict: bool,
     /// Largest length error \[m\] of a via-point path against the source geometry (axis tilts,
@@ -70,6 +74,7 @@ impl Default for ImportSettings {
             plane: None,
             lock: BTreeMap::new(),
             ranges: BTreeMap::new(),
+            defaults: BTreeMap::new(),
             strict: false,
             via_tolerance: 3e-3,
             fit_tolerance: 1e-4,
@@ -112,6 +117,11 @@ impl ImportSettings {
         for (c, v) in &self.lock {
             if !v.is_finite() {
                 return bad(format!("lock value of `{c}` is {v}"));
+            }
+        }
+        for (c, v) in &self.defaults {
+            if !v.is_finite() {
+                return bad(format!("default value of `{c}` is {v}"));
             }
         }
         Ok(())
@@ -235,6 +245,12 @@ impl Import {
         }
         for (c, r) in &st.ranges {
             opts.push(format!("--range {c}={},{}", r[0], r[1]));
+        }
+        for (c, v) in &st.defaults {
+            opts.push(format!("--default {c}={v}"));
+        }
+        if let Some(n) = &st.name {
+            opts.push(format!("--name {n}"));
         }
         let header = format!(
             "# {}: imported by `hilltop import {}{}` (sha256 {}).\n# Approximations and \

@@ -954,6 +954,28 @@ pub fn build(
         warnings: rep.warnings.iter().map(|w| w.to_string()).collect(),
     });
     tidy(&mut desc);
+    for (name, v) in &settings.defaults {
+        let c = desc
+            .joints
+            .iter_mut()
+            .flat_map(|j| j.coordinates.iter_mut())
+            .find(|c| &c.name == name)
+            .ok_or_else(|| {
+                OsimError::Settings(format!(
+                    "default: `{name}` is not a kept coordinate of the model (locked ones take \
+                     their value from `lock`)"
+                ))
+            })?;
+        if let Some(r) = c.range
+            && !(r[0] <= *v && *v <= r[1])
+        {
+            return Err(OsimError::Settings(format!(
+                "default of `{name}` is {v}, outside its range [{}, {}]",
+                r[0], r[1]
+            )));
+        }
+        c.default = *v;
+    }
     Model::new(desc.clone())?;
     Ok(Import {
         description: desc,
