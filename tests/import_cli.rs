@@ -1,6 +1,7 @@
-//! `hilltop import` end to end: importing the shipped models' OpenSim sources and solving the
-//! example problems with them gives the shipped models' optima; the imported leg6dof9musc and
-//! gait2392 models pass `hilltop check`; bad input exits with code 3 and names the line.
+//! `hilltop import` end to end: every shipped model file is what the command in its header
+//! writes from its OpenSim source (arm26, gait2d, leg6dof9musc, gait2392_sagittal); problems
+//! using leg6dof9musc and gait2392 pass `hilltop check` and converge; bad input exits with code
+//! 3 and names the line.
 
 mod common;
 use common::{hilltop, root, solve_quiet, summary};
@@ -17,77 +18,10 @@ fn import(dir: &std::path::Path, osim: &str, name: &str, extra: &[&str]) -> std:
     out
 }
 
-/// `problems/<problem>.toml` rewritten into `dir` to use `model` (data paths made absolute).
-fn problem_with(
-    dir: &std::path::Path,
-    problem: &str,
-    shipped: &str,
-    model: &std::path::Path,
-) -> String {
-    let text = std::fs::read_to_string(root().join(format!("problems/{problem}.toml"))).unwrap();
-    let data = root().join("problems/data");
-    let text = text
-        .replace(
-            &format!("\"models/{shipped}.toml\""),
-            &format!("{:?}", model.to_str().unwrap()),
-        )
-        .replace("\"data/", &format!("\"{}/", data.to_str().unwrap()));
-    let p = dir.join(format!("{problem}_imported.toml"));
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
-}
-
 /// Solves `file` (relative to the repo root) into `out`: the objective.
 fn solve(file: &str, out: &std::path::Path) -> f64 {
     let (_, summary) = solve_quiet(std::path::Path::new(file), out, &root());
     summary["objective"].as_f64().unwrap()
-}
-
-#[test]
-fn arm26_reach_with_the_imported_model_has_the_shipped_optimum() {
-    let dir = tempfile::tempdir().unwrap();
-    let model = import(dir.path(), "problems/data/arm26/arm26.osim", "arm26", &[]);
-    let p = problem_with(dir.path(), "arm26_reach", "arm26", &model);
-    let ours = solve(&p, &dir.path().join("imported"));
-    let theirs = solve("problems/arm26_reach.toml", &dir.path().join("shipped"));
-    let rel = (ours - theirs).abs() / theirs.abs();
-    eprintln!("arm26_reach: imported {ours:.10e}, shipped {theirs:.10e}, relative {rel:.1e}");
-    assert!(rel < 1e-6, "{ours} vs {theirs}");
-}
-
-/// gait2d_track with the imported 2D_gait.osim (lumbar locked and ranges as the shipped model):
-/// the optimum differs from the shipped model's through the fitted paths (both fit the same
-/// geometry over the same ranges, the importer at the lowest degree within 0.1 mm, e.g.
-/// iliopsoas degree 3 vs the shipped 7; measured: 0.1149439 vs 0.1148306, 9.9e-4 relative;
-/// before issue 17, when the shipped iliopsoas kept its conditional point: 0.1148579). About
-/// 13 s in the dev profile (two solves).
-#[test]
-fn gait2d_track_with_the_imported_model() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut args = vec!["--lock".to_string(), "lumbar=0.1709".to_string()];
-    for side in ["r", "l"] {
-        for (c, r) in [
-            ("hip_flexion", "-0.6,1.2"),
-            ("knee_angle", "-1.4,0.15"),
-            ("ankle_angle", "-0.65,0.5"),
-        ] {
-            args.push("--range".into());
-            args.push(format!("{c}_{side}={r}"));
-        }
-    }
-    let a: Vec<&str> = args.iter().map(String::as_str).collect();
-    let model = import(
-        dir.path(),
-        "problems/data/gait2d/2D_gait.osim",
-        "gait2d",
-        &a,
-    );
-    let p = problem_with(dir.path(), "gait2d_track", "gait2d", &model);
-    let ours = solve(&p, &dir.path().join("imported"));
-    let theirs = solve("problems/gait2d_track.toml", &dir.path().join("shipped"));
-    let rel = (ours - theirs).abs() / theirs.abs();
-    eprintln!("gait2d_track: imported {ours:.10e}, shipped {theirs:.10e}, relative {rel:.1e}");
-    assert!(rel < 2e-3, "{ours} vs {theirs}");
 }
 
 #[test]
@@ -102,39 +36,39 @@ fn imported_example_models_pass_check() {
     }
 }
 
-/// The shipped imported model files are what `hilltop import` writes today.
+/// Every shipped model file is what `hilltop import` writes today with the command in its
+/// header (so the example problems' optima are those of the imported models, and the header
+/// reproduces the file).
 #[test]
 fn shipped_imported_models_are_current() {
     let dir = tempfile::tempdir().unwrap();
-    let lock = [
-        "--lock",
-        "pelvis_tx=0",
-        "--lock",
-        "pelvis_ty=0",
-        "--lock",
-        "pelvis_tilt=0",
-    ];
-    let leg = import(
-        dir.path(),
-        "problems/data/leg6dof9musc/leg6dof9musc.osim",
-        "leg6dof9musc",
-        &lock,
-    );
-    let mut args = vec!["--plane", "sagittal", "--name", "gait2392_sagittal"];
-    args.extend_from_slice(&lock);
-    let g = import(
-        dir.path(),
-        "problems/data/gait2392/gait2392_millard2012muscle.osim",
-        "gait2392",
-        &args,
-    );
-    for (made, shipped) in [(leg, "leg6dof9musc"), (g, "gait2392_sagittal")] {
-        let a = std::fs::read_to_string(made).unwrap();
-        let b = std::fs::read_to_string(root().join(format!("problems/models/{shipped}.toml")))
-            .unwrap();
+    for (shipped, osim) in [
+        ("arm26", "problems/data/arm26/arm26.osim"),
+        ("gait2d", "problems/data/gait2d/2D_gait.osim"),
+        (
+            "leg6dof9musc",
+            "problems/data/leg6dof9musc/leg6dof9musc.osim",
+        ),
+        (
+            "gait2392_sagittal",
+            "problems/data/gait2392/gait2392_millard2012muscle.osim",
+        ),
+    ] {
+        let file = root().join(format!("problems/models/{shipped}.toml"));
+        let text = std::fs::read_to_string(&file).unwrap();
+        // `# name: imported by `hilltop import FILE OPTIONS` (sha256 ...).`
+        let cmd = text
+            .lines()
+            .next()
+            .and_then(|l| l.split('`').nth(1))
+            .unwrap_or_else(|| panic!("{shipped}: no import command in the header"));
+        let words: Vec<&str> = cmd.split_whitespace().collect();
+        assert_eq!(&words[..2], ["hilltop", "import"], "{cmd}");
+        assert!(osim.ends_with(words[2]), "{shipped}: {cmd}");
+        let made = import(dir.path(), osim, shipped, &words[3..]);
         assert!(
-            a == b,
-            "problems/models/{shipped}.toml is stale: regenerate with hilltop import (see its header)"
+            std::fs::read_to_string(made).unwrap() == text,
+            "problems/models/{shipped}.toml is stale: regenerate it with the command in its header"
         );
     }
 }

@@ -86,30 +86,12 @@ fn scoped_pattern_matches_only_its_kind_and_check_lists_it() {
         if fibers.contains(&s.name) {
             assert_eq!((bounds[i].lower, bounds[i].upper), (0.3, 1.7), "{}", s.name);
         } else {
-            // untouched: the model's own bounds, coordinates tightened to the valid ranges of
-            // their fitted paths (hip [-0.6, 1.2], knee [-1.4, 0.15], ankle [-0.65, 0.5] rad)
-            let mut b = s.bounds;
-            if let Some(k) = p.model.body.coordinate_index(&s.name) {
-                for m in p.model.body.muscles() {
-                    for r in m.valid_ranges().iter().filter(|r| r.coordinate == k) {
-                        b = b.intersect(&hilltop_collocation::Bounds::new(r.range[0], r.range[1]));
-                    }
-                }
-            }
-            assert_eq!(bounds[i], b, "{}", s.name);
+            // untouched: the model's own bounds (gait2d's coordinate ranges are its fitted
+            // paths' valid ranges, so nothing is tightened; tests/path_ranges.rs covers that)
+            assert_eq!(bounds[i], s.bounds, "{}", s.name);
         }
     }
-    // One warning per tightened coordinate and phase (3 per leg, 2 phases).
-    assert_eq!(p.warnings.len(), 12, "{:?}", p.warnings);
-    assert!(
-        p.warnings[0].starts_with(
-            "phase `right`: bounds [-1.047197551196598, 2.094395102393195] (the model's \
-             coordinate range) of `hip_flexion_r` tightened to [-0.6, 1.2], where the fitted \
-             paths of `iliopsoas_r`, `rect_fem_r` are valid"
-        ),
-        "{}",
-        p.warnings[0]
-    );
+    assert!(p.warnings.is_empty(), "{:?}", p.warnings);
     for c in left_coordinates() {
         let i = p.dynamics.state(&c).unwrap();
         assert_ne!((bounds[i].lower, bounds[i].upper), (0.3, 1.7), "{c}");
@@ -118,7 +100,7 @@ fn scoped_pattern_matches_only_its_kind_and_check_lists_it() {
     assert_eq!(p.patterns[0].matched, fibers);
     let (code, out, err) = hilltop(&["check", "g.toml"], dir.path());
     assert_eq!(code, 0, "{err}");
-    assert_eq!(err.lines().count(), 12, "{err}");
+    assert_eq!(err.lines().count(), 0, "{err}");
     let line = out
         .lines()
         .find(|l| l.starts_with("pattern "))

@@ -36,11 +36,10 @@ fn labels_name_joints_coordinates_and_muscles_of_the_osim_files() {
             "problems/data/arm26/arm26.osim",
             0,
         ),
-        // gait2d's planar base is `ground_pelvis` in Hilltop, `groundPelvis` in the source.
         (
             "problems/gait2d_track.toml",
             "problems/data/gait2d/2D_gait.osim",
-            3,
+            0,
         ),
     ] {
         let src = hilltop_osim::read::parse(&std::fs::read_to_string(root().join(osim)).unwrap())

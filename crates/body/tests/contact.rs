@@ -314,7 +314,7 @@ fn derivatives_stay_finite_far_from_the_ground() {
 /// velocities of the sphere's lowest point from the body pose and AD along qd. The resultant
 /// is their sum, the centre of pressure the normal-force-weighted mean of the two points'
 /// x (closed form for two spheres: (F_1 x_1 + F_2 x_2) / (F_1 + F_2)), the free moment
-/// sum delta_i F_t,i. Sides come from the body names: heel_r, front_r on foot_r -> `r`.
+/// sum delta_i F_t,i. Sides come from the body names: heel_r, front_r on talus_r -> `r`.
 #[test]
 fn ground_reaction_of_a_foot_is_the_sum_of_its_spheres() {
     let model = Model::from_toml_str(

@@ -29,7 +29,8 @@ fn layout_names_and_indices() {
     assert_eq!(m.n_states(), 2 * 9 + 2 * 18);
     assert_eq!(m.state_names().len(), m.n_states());
     assert_eq!(m.state_index("pelvis_ty"), Some(1));
-    assert_eq!(m.state_index("knee_angle_r_dot"), Some(9 + 4));
+    let knee = m.body().coordinate_index("knee_angle_r").unwrap();
+    assert_eq!(m.state_index("knee_angle_r_dot"), Some(9 + knee));
     let soleus = m.body().muscle_index("soleus_r").unwrap();
     assert_eq!(
         m.state_index("soleus_r_a"),

@@ -360,7 +360,7 @@ mod tests {
         }
     }
 
-    /// gait2d at its default pose: segment lines per body as documented (trunk: 2 hips + COM;
+    /// gait2d at its default pose: segment lines per body as documented (pelvis: 2 hips + COM;
     /// shank: ankle + COM; foot: 2 spheres + COM + sole), the sole joins the sphere centres the
     /// model file gives (mapped by the body pose), ground 0, weight m g, and the contact forces
     /// those of the contact law at zero speed (speeds missing from the trajectory).
@@ -373,14 +373,20 @@ mod tests {
         let scene = Scene::new("g", &model, &tr).unwrap();
         let f = &scene.frames[0];
         let count = |b: &str| f.segments[model.body_index(b).unwrap()].len();
+        // The source's names: the trunk is `pelvis` (+ torso), each foot `talus_*` (+ calcn,
+        // toes).
         assert_eq!(
-            (count("trunk"), count("tibia_r"), count("foot_l")),
+            (count("pelvis"), count("tibia_r"), count("talus_l")),
             (3, 2, 4)
         );
-        let foot = model.body_index("foot_r").unwrap();
-        let heel = model.point_position(&q, foot, [-0.013264564329800305, -0.027903285126926802]);
-        let toe = model.point_position(&q, foot, [0.13283723105254808, -0.0539928914452033]);
-        assert_eq!(f.segments[foot][3], [heel, toe]);
+        let foot = model.body_index("talus_r").unwrap();
+        let sphere = |n: &str| {
+            let c = model.contacts().iter().find(|c| c.name == n).unwrap();
+            assert_eq!(c.body, foot);
+            model.point_position(&q, foot, c.location)
+        };
+        let heel = sphere("heel_r");
+        assert_eq!(f.segments[foot][3], [heel, sphere("front_r")]);
         assert_eq!(scene.ground, 0.0);
         assert!((scene.weight - model.total_mass() * 9.80665).abs() < 1e-9);
         assert_eq!(scene.muscles.len() + scene.undrawn_muscles.len(), 18);
