@@ -53,28 +53,25 @@ fn parse_value(s: &str, what: &str) -> Result<f64> {
         .with_context(|| format!("{what}: `{s}` is not a number"))
 }
 
+/// `NAME=VALUE` arguments of `flag` as a map.
+fn name_values(args: &[String], flag: &str) -> Result<BTreeMap<String, f64>> {
+    let mut out = BTreeMap::new();
+    for a in args {
+        let Some((n, v)) = a.split_once('=') else {
+            bail!("{flag} {a}: expected NAME=VALUE");
+        };
+        out.insert(
+            n.trim().to_string(),
+            parse_value(v, &format!("{flag} {a}"))?,
+        );
+    }
+    Ok(out)
+}
+
 /// Settings from the command line.
 pub fn settings(a: &ImportArgs) -> Result<ImportSettings> {
-    let mut lock = BTreeMap::new();
-    for l in &a.lock {
-        let Some((n, v)) = l.split_once('=') else {
-            bail!("--lock {l}: expected NAME=VALUE");
-        };
-        lock.insert(
-            n.trim().to_string(),
-            parse_value(v, &format!("--lock {l}"))?,
-        );
-    }
-    let mut defaults = BTreeMap::new();
-    for d in &a.defaults {
-        let Some((n, v)) = d.split_once('=') else {
-            bail!("--default {d}: expected NAME=VALUE");
-        };
-        defaults.insert(
-            n.trim().to_string(),
-            parse_value(v, &format!("--default {d}"))?,
-        );
-    }
+    let lock = name_values(&a.lock, "--lock")?;
+    let defaults = name_values(&a.defaults, "--default")?;
     let mut ranges = BTreeMap::new();
     for r in &a.range {
         let parsed = r

@@ -63,19 +63,6 @@ fn source_arm(src: &Source, m: &SMuscle, sq: &[f64], c: usize, side: i32) -> f64
     }
 }
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, r: [f64; 2]) -> f64 {
-        r[0] + (r[1] - r[0]) * self.next()
-    }
-}
-
 /// Default-pose lengths equal the source's path lengths: 1e-12 m for via-point paths (the same
 /// points and frames; arm26's tilted axes do not matter at the zero pose), 0.25 mm for fitted
 /// paths (their fit error, at most 0.17 mm, is in the model file). Muscle parameters carry over.
@@ -154,19 +141,21 @@ fn gait2d_follows_source_geometry_along_reference_motion() {
 }
 
 /// Whole-body mass, centre of mass and in-plane rotational inertia of gait2d equal those of the
-/// source's 12 bodies (lumbar locked, talus, calcaneus and toes welded) at random poses, from the
+/// source's 12 bodies (lumbar locked, talus, calcaneus and toes welded) at scattered poses, from the
 /// source's frames: this checks the body merging and the joint placement.
 #[test]
 fn gait2d_mass_properties_match_source() {
     let model = load("gait2d");
     let src = source("problems/data/gait2d/2D_gait.osim");
-    let mut rng = Rng(99);
     let mut ws = model.workspace::<f64>();
-    for _ in 0..5 {
-        let q: Vec<f64> = model
-            .coordinates()
-            .iter()
-            .map(|c| rng.range([c.range[0].max(-1.0), c.range[1].min(1.0)]))
+    for pose in 0..5 {
+        // Scattered poses inside the ranges (capped at +-1), each coordinate its own phase.
+        let q: Vec<f64> = (model.coordinates().iter().enumerate())
+            .map(|(k, c)| {
+                let (lo, hi) = (c.range[0].max(-1.0), c.range[1].min(1.0));
+                let u = 0.5 + 0.45 * (1.7 * pose as f64 + 2.3 * k as f64).sin();
+                lo + (hi - lo) * u
+            })
             .collect();
         let poses = src.poses(&source_q(&model, &q, &src));
         let mut m_src = 0.0;
