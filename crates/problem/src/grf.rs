@@ -179,16 +179,21 @@ pub struct GrfComparison {
     pub skipped: Vec<String>,
 }
 
-/// Compares the ground reactions of `tr` with `reference` (see [`GrfComparison`]).
-pub fn compare(body: &Model, tr: &Trajectory, reference: &GrfReference) -> GrfComparison {
+/// Compares the ground reactions `grf` of `tr` ([`table`]) with `reference` (see
+/// [`GrfComparison`]).
+pub fn compare(
+    grf: &[(String, Vec<f64>)],
+    tr: &Trajectory,
+    reference: &GrfReference,
+) -> GrfComparison {
     let t = &reference.table;
     let times: Arc<[f64]> = t.time.clone().into();
     let mut rms = Vec::new();
     let mut skipped = Vec::new();
-    for (label, values) in table(body, tr) {
-        let Some(r) = t.column(&label) else { continue };
+    for (label, values) in grf {
+        let Some(r) = t.column(label) else { continue };
         if r.iter().all(|&v| v == 0.0) {
-            skipped.push(label);
+            skipped.push(label.clone());
             continue;
         }
         let reference = Reference {
@@ -199,10 +204,10 @@ pub fn compare(body: &Model, tr: &Trajectory, reference: &GrfReference) -> GrfCo
         let ss: f64 = tr
             .time
             .iter()
-            .zip(&values)
+            .zip(values)
             .map(|(&tk, &v)| (v - reference.at(tk)).powi(2))
             .sum();
-        rms.push((label, (ss / n).sqrt()));
+        rms.push((label.clone(), (ss / n).sqrt()));
     }
     GrfComparison {
         file: reference.file.clone(),
@@ -214,11 +219,20 @@ pub fn compare(body: &Model, tr: &Trajectory, reference: &GrfReference) -> GrfCo
 /// The comparison of a solved problem's first phase with its GRF reference, if it has one and
 /// the model has contacts.
 pub fn problem_comparison(p: &Problem, tr: &Trajectory) -> Option<GrfComparison> {
+    problem_comparison_with(p, tr, &table(&p.model.body, tr))
+}
+
+/// [`problem_comparison`] with the ground reactions of `tr` already tabled ([`table`]).
+pub fn problem_comparison_with(
+    p: &Problem,
+    tr: &Trajectory,
+    grf: &[(String, Vec<f64>)],
+) -> Option<GrfComparison> {
     let r = p.grf_reference.as_ref()?;
     if p.model.body.contacts().is_empty() {
         return None;
     }
-    Some(compare(&p.model.body, tr, r))
+    Some(compare(grf, tr, r))
 }
 
 /// Largest number of model coordinates a [`GrfTrackTerm`] supports (stack scratch size).

@@ -571,8 +571,14 @@ fn column(rows: &[Vec<f64>], i: usize) -> Vec<f64> {
 }
 
 /// The node-aligned table of `solution.csv`: time, states, controls (row k holds evaluation
-/// point k as in `solution.sto`), muscle forces `<muscle>_force` [N].
-pub fn solution_table(p: &Problem, tr: &Trajectory, scheme: Scheme) -> Table {
+/// point k as in `solution.sto`), muscle forces `<muscle>_force` [N], then the ground
+/// reactions `grf` ([`crate::grf::table`] of `tr`).
+pub fn solution_table(
+    p: &Problem,
+    tr: &Trajectory,
+    scheme: Scheme,
+    grf: &[(String, Vec<f64>)],
+) -> Table {
     let mut t = Table::new();
     let _ = t.push("time", tr.time.clone());
     for (i, n) in tr.state_names.iter().enumerate() {
@@ -592,8 +598,8 @@ pub fn solution_table(p: &Problem, tr: &Trajectory, scheme: Scheme) -> Table {
     for (name, f) in p.model.muscle_names().iter().zip(muscle_forces(p, tr)) {
         let _ = t.push(format!("{name}_force"), f);
     }
-    for (label, v) in crate::grf::table(&p.model.body, tr) {
-        let _ = t.push(label, v);
+    for (label, v) in grf {
+        let _ = t.push(label.clone(), v.clone());
     }
     t
 }
@@ -611,14 +617,12 @@ fn tracked_reference(p: &Problem, state: usize) -> Option<&crate::terms::Referen
 
 /// `grf.svg`: per contact group one panel of the ground-reaction force components `F_x`,
 /// `F_y` \[N\] at the nodes, with the reference's (dashed) when the problem has one; `None`
-/// for a model without contacts.
-pub fn grf_plot(p: &Problem, tr: &Trajectory) -> Option<String> {
-    let body = &p.model.body;
-    let groups = body.contact_groups();
+/// for a model without contacts. `table` is [`crate::grf::table`] of `tr`.
+pub fn grf_plot(p: &Problem, tr: &Trajectory, table: &[(String, Vec<f64>)]) -> Option<String> {
+    let groups = p.model.body.contact_groups();
     if groups.is_empty() {
         return None;
     }
-    let table = crate::grf::table(body, tr);
     let t_end = tr.time.last().copied().unwrap_or(1.0);
     let mut panels = Vec::new();
     for g in &groups {
@@ -1003,6 +1007,7 @@ pub fn write_outputs_with(
     let scheme = last.transcription.scheme;
     let mut files: Vec<(String, String)> = Vec::new();
     let starts = phase_start_times(p, &last.trajectories);
+    let mut grf = None;
     for (i, tr) in last.trajectories.iter().enumerate() {
         // Linked phases continue the previous phase's clock (also with free durations).
         let shifted;
@@ -1020,30 +1025,25 @@ pub fn write_outputs_with(
         } else {
             format!("_{}", sanitize(&tr.phase))
         };
+        // The ground reactions at the nodes, once for the .sto, .csv, plot and comparison.
+        let grf_table = crate::grf::table(&p.model.body, tr);
         files.push((
             format!("solution{suffix}.sto"),
-            write_trajectory_with(
-                &p.name,
-                tr,
-                &p.labels,
-                scheme,
-                marker,
-                &crate::grf::table(&p.model.body, tr),
-            ),
+            write_trajectory_with(&p.name, tr, &p.labels, scheme, marker, &grf_table),
         ));
         files.push((
             format!("solution{suffix}.csv"),
-            solution_table(p, tr, scheme).to_csv(),
+            solution_table(p, tr, scheme, &grf_table).to_csv(),
         ));
         files.extend(plots(p, tr, &suffix));
-        if let Some(svg) = grf_plot(p, tr) {
+        if let Some(svg) = grf_plot(p, tr, &grf_table) {
             files.push((format!("grf{suffix}.svg"), svg));
         }
+        if i == 0 {
+            // The first phase on its own clock (the reference's times start at the phase).
+            grf = crate::grf::problem_comparison_with(p, &last.trajectories[0], &grf_table);
+        }
     }
-    let grf = last
-        .trajectories
-        .first()
-        .and_then(|tr| crate::grf::problem_comparison(p, tr));
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("resume.bin".into());
     names.push("summary.json".into());
