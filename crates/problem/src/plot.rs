@@ -226,9 +226,19 @@ impl Figure {
         let rows = self.panels.len().div_ceil(self.columns).max(1);
         let cols = self.columns.min(self.panels.len()).max(1);
         // every grid column gets room for its widest legend that has to go outside
+        // Each panel laid out once: its frame at the origin and its legend's placement.
+        let laid: Vec<(Frame, Placement)> = self
+            .panels
+            .iter()
+            .map(|p| {
+                let f = Frame::new(p, 0.0, 0.0, pw0, ph);
+                let at = placement(p, &f);
+                (f, at)
+            })
+            .collect();
         let mut legend_w = vec![0.0f64; cols];
-        for (k, p) in self.panels.iter().enumerate() {
-            if let Placement::Outside(w) = placement(p, pw0, ph) {
+        for (k, (_, at)) in laid.iter().enumerate() {
+            if let Placement::Outside(w) = *at {
                 let c = k % self.columns;
                 legend_w[c] = legend_w[c].max(w + LEGEND_GAP);
             }
@@ -253,9 +263,9 @@ impl Figure {
                 esc(t)
             );
         }
-        for (k, p) in self.panels.iter().enumerate() {
+        for (k, (p, (f, at))) in self.panels.iter().zip(&laid).enumerate() {
             let (r, c) = (k / self.columns, k % self.columns);
-            render_panel(&mut s, p, col_x[c], top + r as f64 * ph, pw0, ph);
+            render_panel(&mut s, p, f.shifted(col_x[c], top + r as f64 * ph), *at);
         }
         s.push_str("</svg>\n");
         s
@@ -312,6 +322,16 @@ impl Frame {
             y: axis(p.y_range, &ys, true),
         }
     }
+    /// The same frame for a panel whose corner is at `(x0, y0)`.
+    fn shifted(&self, x0: f64, y0: f64) -> Frame {
+        Frame {
+            ax: self.ax + x0,
+            ay: self.ay + y0,
+            x: self.x.clone(),
+            y: self.y.clone(),
+            ..*self
+        }
+    }
     fn px(&self, x: f64) -> f64 {
         self.ax + (x - self.x.0) / (self.x.1 - self.x.0) * self.aw
     }
@@ -366,13 +386,12 @@ fn legend_size(p: &Panel) -> (f64, f64) {
     (34.0 + 6.6 * longest, 8.0 + 16.0 * items.len() as f64)
 }
 
-/// The legend's placement for a panel of size `w` x `h` (origin irrelevant: it shifts data and
-/// box alike).
-fn placement(p: &Panel, w: f64, h: f64) -> Placement {
+/// The legend's placement in a panel laid out as `f` at the origin (the origin is irrelevant:
+/// it shifts data and box alike).
+fn placement(p: &Panel, f: &Frame) -> Placement {
     if legend_items(p).is_empty() || p.legend == Legend::None {
         return Placement::None;
     }
-    let f = Frame::new(p, 0.0, 0.0, w, h);
     let (bw, bh) = legend_size(p);
     let (ax, ay, aw, ah) = (f.ax, f.ay, f.aw, f.ah);
     let at = match p.legend {
@@ -484,9 +503,12 @@ pub fn split_panel(p: Panel, max: usize) -> Vec<Panel> {
     out
 }
 
-fn render_panel(s: &mut String, p: &Panel, x0: f64, y0: f64, w: f64, h: f64) {
-    let f = Frame::new(p, x0, y0, w, h);
+/// Draws panel `p` in frame `f` (placed: the panel is `f`'s plot area plus the margins), with
+/// its legend at `at` (relative to the panel's corner).
+fn render_panel(s: &mut String, p: &Panel, f: Frame, at: Placement) {
     let (ax, ay, aw, ah) = (f.ax, f.ay, f.aw, f.ah);
+    let (ml, mr, mt, mb) = MARGIN;
+    let (x0, y0, w, h) = (ax - ml, ay - mt, aw + ml + mr, ah + mt + mb);
     let xticks = f.x.2.clone();
     let yticks = f.y.2.clone();
     let px = |x: f64| f.px(x);
@@ -595,7 +617,7 @@ fn render_panel(s: &mut String, p: &Panel, x0: f64, y0: f64, w: f64, h: f64) {
         }
     }
     let _ = writeln!(s, "</g>");
-    let (bx, by) = match placement(p, w, h) {
+    let (bx, by) = match at {
         Placement::None => {
             let _ = writeln!(s, "</g>");
             return;
