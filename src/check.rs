@@ -4,16 +4,15 @@
 use std::fmt::Write as _;
 
 use anyhow::Result;
-use hilltop_collocation::{CollocationNlp, Duration};
+use hilltop_collocation::{CollocationNlp, Duration, Ocp};
 
 use hilltop_problem::exit::Failure;
 use hilltop_problem::schema::GoalKind;
-use hilltop_problem::{Diagnostic, GoalDetail, Problem, build_ocp};
+use hilltop_problem::{Diagnostic, GoalDetail, Problem};
 
 /// The summary `check` prints (also used by tests): problem, model, phases, goals, and per
-/// stage the NLP's variables, constraints and nonzeros.
-pub fn summary(p: &Problem) -> Result<String, Failure> {
-    let ocp = build_ocp(p);
+/// stage the NLP's variables, constraints and nonzeros; `ocp` is [`hilltop_problem::build_ocp`] of `p`.
+pub fn summary(p: &Problem, ocp: &Ocp) -> Result<String, Failure> {
     let mut s = String::new();
     let m = &p.model;
     let _ = writeln!(s, "problem     {} (hash {})", p.name, p.hash_hex());
@@ -104,7 +103,7 @@ pub fn summary(p: &Problem) -> Result<String, Failure> {
         let _ = writeln!(s, "constraint  {} in [{}, {}]", c.name, c.min, c.max);
     }
     for (k, st) in p.stages.iter().enumerate() {
-        let nlp = CollocationNlp::new(&ocp, st.transcription).map_err(|e| {
+        let nlp = CollocationNlp::new(ocp, st.transcription).map_err(|e| {
             Failure::from(Diagnostic::file(
                 &p.source,
                 format!("the problem cannot be transcribed: {e}"),

@@ -47,8 +47,9 @@ fn check(args: CheckArgs) -> Result<()> {
     print_warnings(&p);
     // Before the real transcription, which is what would not fit.
     let limit = memory_limit(args.memory_limit);
-    let est = hilltop_problem::memory::check_limit(&p, &limit)?;
-    let s = crate::check::summary(&p)?;
+    let ocp = hilltop_problem::build_ocp(&p);
+    let est = hilltop_problem::memory::check_limit(&p, &ocp, &limit)?;
+    let s = crate::check::summary(&p, &ocp)?;
     println!("hilltop check: {} is valid", args.file.display());
     print!("{s}");
     let peak = est.iter().map(|e| e.bytes).max().unwrap_or(0);

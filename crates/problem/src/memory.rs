@@ -15,10 +15,10 @@
 //! The slope, about 950 bytes per entry, covers the NLP's maps and values, the SQP's copies
 //! and Clarabel's KKT matrix and factor.
 
-use hilltop_collocation::{CollocationNlp, NlpSizes, Transcription};
+use hilltop_collocation::{CollocationNlp, NlpSizes, Ocp, Transcription};
 
 use crate::exit::Failure;
-use crate::{Diagnostic, Problem, build_ocp};
+use crate::{Diagnostic, Problem};
 
 /// Fixed part of the estimate [bytes]: the program, the model, the problem.
 pub const BASE_BYTES: u64 = 16 << 20;
@@ -97,12 +97,12 @@ pub fn bytes_for(sizes: &NlpSizes) -> u64 {
     BASE_BYTES + BYTES_PER_NONZERO * (sizes.jacobian_nnz + sizes.hessian_nnz) as u64
 }
 
-/// Estimates every stage of `p` (two tiny transcriptions per stage; milliseconds).
-pub fn estimate(p: &Problem) -> Result<Vec<StageEstimate>, Failure> {
-    let ocp = build_ocp(p);
+/// Estimates every stage of `p` with its `ocp` ([`crate::build_ocp`]; two tiny transcriptions per
+/// stage; milliseconds).
+pub fn estimate(p: &Problem, ocp: &Ocp) -> Result<Vec<StageEstimate>, Failure> {
     let small = |t: Transcription, n: usize| -> Result<NlpSizes, Failure> {
         let t = Transcription { intervals: n, ..t };
-        CollocationNlp::new(&ocp, t)
+        CollocationNlp::new(ocp, t)
             .map(|nlp| nlp.sizes())
             .map_err(|e| {
                 Failure::from(Diagnostic::file(
@@ -140,8 +140,12 @@ pub fn estimate(p: &Problem) -> Result<Vec<StageEstimate>, Failure> {
 
 /// Estimates every stage and refuses (bad input, exit 3) the first whose estimate exceeds
 /// `limit`, naming the stage, its size, the estimate and the limit.
-pub fn check_limit(p: &Problem, limit: &MemoryLimit) -> Result<Vec<StageEstimate>, Failure> {
-    let est = estimate(p)?;
+pub fn check_limit(
+    p: &Problem,
+    ocp: &Ocp,
+    limit: &MemoryLimit,
+) -> Result<Vec<StageEstimate>, Failure> {
+    let est = estimate(p, ocp)?;
     for (k, e) in est.iter().enumerate() {
         if e.bytes > limit.bytes {
             return Err(Failure::from(Diagnostic::file(
@@ -170,6 +174,7 @@ pub fn check_limit(p: &Problem, limit: &MemoryLimit) -> Result<Vec<StageEstimate
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::build_ocp;
 
     /// The extrapolated sizes equal the real transcription's at N = 50 for every scheme
     /// (reference: `CollocationNlp::new` at N = 50).
@@ -189,8 +194,9 @@ mod tests {
                         intervals: 50,
                     };
                 }
-                let e = estimate(&p).unwrap();
-                let real = CollocationNlp::new(&build_ocp(&p), p.stages[0].transcription)
+                let ocp = build_ocp(&p);
+                let e = estimate(&p, &ocp).unwrap();
+                let real = CollocationNlp::new(&ocp, p.stages[0].transcription)
                     .unwrap()
                     .sizes();
                 assert_eq!(e[0].sizes, real, "{f} {scheme:?}");

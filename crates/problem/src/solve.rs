@@ -333,15 +333,15 @@ pub fn run_stages(
     guess: Option<&DataTable>,
     opts: &RunOptions,
 ) -> Result<RunResult, Failure> {
+    let ocp = build_ocp(p);
     if let Some(limit) = &opts.memory_limit {
-        crate::memory::check_limit(p, limit)?;
+        crate::memory::check_limit(p, &ocp, limit)?;
     }
     let cancelled = || {
         opts.cancel
             .as_ref()
             .is_some_and(|f| f.load(Ordering::SeqCst))
     };
-    let ocp = build_ocp(p);
     let resume = opts.resume.as_deref();
     // A resumed stage starts from the saved iterate; later stages from the previous solution.
     let (mut start, guess_sources) = if resume.is_some() {
