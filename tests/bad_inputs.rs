@@ -81,6 +81,14 @@ fn fixture(dir: &Path) {
     let no_tau = pendulum.replacen("ft = 0.5", "ft = 0.5\ntau_act = 0.0", 1);
     assert_ne!(no_tau, pendulum);
     std::fs::write(dir.join("models/no_tau.toml"), no_tau).unwrap();
+    // A polynomial path whose term has two exponents for one coordinate: located at the path.
+    let bad_poly = pendulum.replacen(
+        "type = \"moment_arms\"\nlength_at_zero = 0.3525\narms = [{ coordinate = \"q\", r = 0.04 }]",
+        "type = \"polynomial\"\ncoordinates = [\"q\"]\nterms = [{ coefficient = 0.3525, exponents = [0, 1] }]",
+        1,
+    );
+    assert_ne!(bad_poly, pendulum);
+    std::fs::write(dir.join("models/bad_poly.toml"), bad_poly).unwrap();
     // A coordinate path that is not an OpenSim coordinate path (the .sto labels come from it).
     let bad_path = pendulum.replacen(
         "name = \"q\"\n",
@@ -384,6 +392,11 @@ fn bad_inputs_have_exact_messages_and_exit_code_3() {
             "a coordinate's opensim_path not of the form /jointset/<joint>/<coordinate>",
             BASE.replace("models/pendulum.toml", "models/bad_path.toml"),
             "error: models/bad_path.toml:26:16: `joint[0].coordinate[0].opensim_path`: coordinate `q`: opensim_path: found `/hinge/q`, expected an OpenSim coordinate path `/jointset/<joint>/<coordinate>` (names without spaces)",
+        ),
+        (
+            "a polynomial path term with more exponents than coordinates",
+            BASE.replace("models/pendulum.toml", "models/bad_poly.toml"),
+            "error: models/bad_poly.toml:39:1: `muscle[0].path`: muscle `muscle1`: polynomial term 0 exponents: found 2 exponents, expected one per coordinate (1)",
         ),
         (
             "zero activation time constant in the model file",

@@ -57,6 +57,10 @@ pub enum ModelError {
         found: String,
         /// What is allowed.
         expected: String,
+        /// The value's key path in the model file (`body[0].mass`: `[Key("body"), Index(0),
+        /// Key("mass")]`), so readers can point at its line; empty when it is no entry of the
+        /// file (e.g. the mass matrix).
+        at: Vec<FieldStep>,
     },
     /// A name that refers to nothing.
     #[error("{context}: unknown {kind} `{name}` (known: {known})")]
@@ -83,16 +87,50 @@ pub enum ModelError {
     Tree(String),
 }
 
+/// One step of a key path in a model file's TOML.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum FieldStep {
+    /// A table key (`body`, `mass`).
+    Key(&'static str),
+    /// An array index (the `0` of `body[0]`).
+    Index(usize),
+}
+
+/// A checked value's name in messages and its key path in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Field {
+    pub what: String,
+    pub at: Vec<FieldStep>,
+}
+
+impl From<String> for Field {
+    fn from(what: String) -> Self {
+        Field {
+            what,
+            at: Vec::new(),
+        }
+    }
+}
+
+impl From<&str> for Field {
+    fn from(what: &str) -> Self {
+        what.to_string().into()
+    }
+}
+
 impl ModelError {
     pub(crate) fn invalid(
-        what: impl Into<String>,
+        field: impl Into<Field>,
         found: impl Into<String>,
         expected: impl Into<String>,
     ) -> Self {
+        let f = field.into();
         ModelError::Invalid {
-            what: what.into(),
+            what: f.what,
             found: found.into(),
             expected: expected.into(),
+            at: f.at,
         }
     }
 }

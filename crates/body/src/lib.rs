@@ -61,7 +61,7 @@ pub use desc::{
     PathPointDesc, PolynomialPathDesc, PolynomialTerm, SourceCoordinate, SourceDesc,
 };
 pub use dynamics::Workspace;
-pub use error::{DynamicsError, FitError, LoadError, ModelError, ParseError, StoError};
+pub use error::{DynamicsError, FieldStep, FitError, LoadError, ModelError, ParseError, StoError};
 pub use model::{
     Actuator, Body, Contact, Coordinate, Model, Muscle, MuscleParameters, PathKind, PathRange,
     PathRangeViolation,

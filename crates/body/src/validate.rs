@@ -3,9 +3,10 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::desc::{GROUND, JointType, ModelDescription, PathDesc};
-use crate::error::ModelError;
+use crate::error::{Field, FieldStep, ModelError};
+use FieldStep::{Index, Key};
 
-fn finite(what: impl Into<String>, values: &[f64]) -> Result<(), ModelError> {
+fn finite(what: impl Into<Field>, values: &[f64]) -> Result<(), ModelError> {
     for v in values {
         if !v.is_finite() {
             return Err(ModelError::invalid(what, format!("{v}"), "a finite number"));
@@ -14,7 +15,7 @@ fn finite(what: impl Into<String>, values: &[f64]) -> Result<(), ModelError> {
     Ok(())
 }
 
-fn check(ok: bool, what: impl Into<String>, found: f64, expected: &str) -> Result<(), ModelError> {
+fn check(ok: bool, what: impl Into<Field>, found: f64, expected: &str) -> Result<(), ModelError> {
     if ok && found.is_finite() {
         Ok(())
     } else {
@@ -47,7 +48,7 @@ fn unique<'a>(
 
 /// An OpenSim coordinate path: `/jointset/<joint>/<coordinate>`, names without whitespace
 /// (storage-file labels are tab-separated) and without `/`.
-fn check_opensim_path(what: &str, path: &str) -> Result<(), ModelError> {
+fn check_opensim_path(what: Field, path: &str) -> Result<(), ModelError> {
     let segs: Vec<&str> = path.split('/').collect();
     let ok = matches!(segs.as_slice(), ["", "jointset", j, c]
         if [j, c].iter().all(|s| !s.is_empty() && !s.chars().any(char::is_whitespace)));
@@ -60,6 +61,15 @@ fn check_opensim_path(what: &str, path: &str) -> Result<(), ModelError> {
             "an OpenSim coordinate path `/jointset/<joint>/<coordinate>` (names without \
              spaces)",
         ))
+    }
+}
+
+/// The field `key` of entry `index` of the file's array `table` (`body[0].mass`), named `what`
+/// in messages.
+fn entry(what: String, table: &'static str, index: usize, key: &'static str) -> Field {
+    Field {
+        what,
+        at: vec![Key(table), Index(index), Key(key)],
     }
 }
 
@@ -78,14 +88,14 @@ fn check_points(
     what: &str,
     body_names: &HashSet<&str>,
     d: &ModelDescription,
-    w: &dyn Fn(&str) -> String,
+    w: &dyn Fn(&str) -> Field,
 ) -> Result<(), ModelError> {
     for (i, p) in points.iter().enumerate() {
         if p.body != GROUND && !body_names.contains(p.body.as_str()) {
             return Err(ModelError::UnknownName {
                 kind: "body",
                 name: p.body.clone(),
-                context: w(&format!("{what} {i}")),
+                context: w(&format!("{what} {i}")).what,
                 known: format!(
                     "ground, {}",
                     known_list(d.bodies.iter().map(|b| b.name.as_str()))
@@ -99,7 +109,13 @@ fn check_points(
 }
 
 pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
-    finite("gravity", &d.gravity)?;
+    finite(
+        Field {
+            what: "gravity".into(),
+            at: vec![Key("gravity")],
+        },
+        &d.gravity,
+    )?;
 
     // Bodies.
     let body_names = unique("body", d.bodies.iter().map(|b| b.name.as_str()))?;
@@ -110,11 +126,16 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
             "a name other than `ground` (reserved for the fixed frame)",
         ));
     }
-    for b in &d.bodies {
-        let w = |f: &str| format!("body `{}`: {f}", b.name);
-        check(b.mass >= 0.0, w("mass [kg]"), b.mass, ">= 0")?;
-        check(b.inertia >= 0.0, w("inertia [kg m^2]"), b.inertia, ">= 0")?;
-        finite(w("com"), &b.com)?;
+    for (bi, b) in d.bodies.iter().enumerate() {
+        let w = |key, f: &str| entry(format!("body `{}`: {f}", b.name), "body", bi, key);
+        check(b.mass >= 0.0, w("mass", "mass [kg]"), b.mass, ">= 0")?;
+        check(
+            b.inertia >= 0.0,
+            w("inertia", "inertia [kg m^2]"),
+            b.inertia,
+            ">= 0",
+        )?;
+        finite(w("com", "com"), &b.com)?;
     }
 
     // Joints and the tree.
@@ -122,13 +143,14 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
     let mut coord_names: Vec<&str> = Vec::new();
     let mut opensim_paths: HashMap<String, &str> = HashMap::new();
     let mut placed: HashSet<&str> = HashSet::new();
-    for j in &d.joints {
-        let w = |f: &str| format!("joint `{}`: {f}", j.name);
+    for (ji, j) in d.joints.iter().enumerate() {
+        let t = |f: &str| format!("joint `{}`: {f}", j.name);
+        let w = |key, f: &str| entry(t(f), "joint", ji, key);
         if !body_names.contains(j.child.as_str()) {
             return Err(ModelError::UnknownName {
                 kind: "body",
                 name: j.child.clone(),
-                context: w("child"),
+                context: t("child"),
                 known: known_list(d.bodies.iter().map(|b| b.name.as_str())),
             });
         }
@@ -136,7 +158,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
             return Err(ModelError::UnknownName {
                 kind: "body",
                 name: j.parent.clone(),
-                context: w("parent"),
+                context: t("parent"),
                 known: format!(
                     "ground, {}",
                     known_list(d.bodies.iter().map(|b| b.name.as_str()))
@@ -156,16 +178,16 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 j.child, j.name
             )));
         }
-        finite(w("location"), &j.location)?;
-        finite(w("z_offset"), &[j.z_offset])?;
-        finite(w("orientation"), &[j.orientation])?;
+        finite(w("location", "location"), &j.location)?;
+        finite(w("z_offset", "z_offset"), &[j.z_offset])?;
+        finite(w("orientation", "orientation"), &[j.orientation])?;
         let n_expected = match j.kind {
             JointType::Revolute | JointType::Prismatic => 1,
             JointType::Planar => 3,
         };
         if j.coordinates.len() != n_expected {
             return Err(ModelError::invalid(
-                w("number of coordinates"),
+                w("coordinate", "number of coordinates"),
                 format!("{}", j.coordinates.len()),
                 format!(
                     "{n_expected} for a {:?} joint{}",
@@ -181,39 +203,48 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
         match (j.kind, j.axis) {
             (JointType::Prismatic, None) => {
                 return Err(ModelError::invalid(
-                    w("axis"),
+                    w("axis", "axis"),
                     "nothing",
                     "an `axis = [x, y]` for a prismatic joint",
                 ));
             }
             (JointType::Prismatic, Some(a)) => {
-                finite(w("axis"), &a)?;
+                finite(w("axis", "axis"), &a)?;
                 let n = (a[0] * a[0] + a[1] * a[1]).sqrt();
-                check(n > 1e-12, w("axis length"), n, "> 0")?;
+                check(n > 1e-12, w("axis", "axis length"), n, "> 0")?;
             }
             (_, Some(_)) => {
                 return Err(ModelError::invalid(
-                    w("axis"),
+                    w("axis", "axis"),
                     "an axis",
                     "no axis (only prismatic joints have one)",
                 ));
             }
             (_, None) => {}
         }
-        for c in &j.coordinates {
-            let wc = |f: &str| format!("coordinate `{}`: {f}", c.name);
-            finite(wc("default"), &[c.default])?;
+        for (ci, c) in j.coordinates.iter().enumerate() {
+            let wc = |key, f: &str| Field {
+                what: format!("coordinate `{}`: {f}", c.name),
+                at: vec![
+                    Key("joint"),
+                    Index(ji),
+                    Key("coordinate"),
+                    Index(ci),
+                    Key(key),
+                ],
+            };
+            finite(wc("default", "default"), &[c.default])?;
             if let Some([lo, hi]) = c.range {
                 if lo.is_nan() || hi.is_nan() || lo > hi {
                     return Err(ModelError::invalid(
-                        wc("range"),
+                        wc("range", "range"),
                         format!("[{lo}, {hi}]"),
                         "[min, max] with min <= max",
                     ));
                 }
                 if c.default < lo || c.default > hi {
                     return Err(ModelError::invalid(
-                        wc("default"),
+                        wc("default", "default"),
                         format!("{}", c.default),
                         format!("a value inside its range [{lo}, {hi}]"),
                     ));
@@ -223,7 +254,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 && (lo.is_nan() || hi.is_nan() || lo > hi)
             {
                 return Err(ModelError::invalid(
-                    wc("speed_range"),
+                    wc("speed_range", "speed_range"),
                     format!("[{lo}, {hi}]"),
                     "[min, max] with min <= max",
                 ));
@@ -231,7 +262,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
             // Storage-file labels come from these paths: one per coordinate (an absent path
             // is `/jointset/<joint>/<name>`).
             if let Some(path) = &c.opensim_path {
-                check_opensim_path(&wc("opensim_path"), path)?;
+                check_opensim_path(wc("opensim_path", "opensim_path"), path)?;
             }
             let path = c
                 .opensim_path
@@ -239,7 +270,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 .unwrap_or_else(|| format!("/jointset/{}/{}", j.name, c.name));
             if let Some(other) = opensim_paths.insert(path.clone(), c.name.as_str()) {
                 return Err(ModelError::invalid(
-                    wc("opensim_path"),
+                    wc("opensim_path", "opensim_path"),
                     format!("`{path}`"),
                     format!("a path no other coordinate has (coordinate `{other}` has it)"),
                 ));
@@ -265,40 +296,51 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
 
     // Muscles.
     unique("muscle", d.muscles.iter().map(|m| m.name.as_str()))?;
-    for m in &d.muscles {
-        let w = |f: &str| format!("muscle `{}`: {f}", m.name);
-        check(m.f_max > 0.0, w("f_max [N]"), m.f_max, "> 0")?;
-        check(m.l_opt > 0.0, w("l_opt [m]"), m.l_opt, "> 0")?;
-        check(m.l_slack > 0.0, w("l_slack [m]"), m.l_slack, "> 0")?;
+    for (mi, m) in d.muscles.iter().enumerate() {
+        let t = |f: &str| format!("muscle `{}`: {f}", m.name);
+        let w = |key, f: &str| entry(t(f), "muscle", mi, key);
+        // Everything about the path is located at its `path` table.
+        let wp = |f: &str| w("path", f);
+        check(m.f_max > 0.0, w("f_max", "f_max [N]"), m.f_max, "> 0")?;
+        check(m.l_opt > 0.0, w("l_opt", "l_opt [m]"), m.l_opt, "> 0")?;
+        check(
+            m.l_slack > 0.0,
+            w("l_slack", "l_slack [m]"),
+            m.l_slack,
+            "> 0",
+        )?;
         check(
             (0.0..std::f64::consts::FRAC_PI_2).contains(&m.pennation_opt),
-            w("pennation_opt [rad]"),
+            w("pennation_opt", "pennation_opt [rad]"),
             m.pennation_opt,
             "in [0, pi/2)",
         )?;
         if let Some(v) = m.vmax {
-            check(v > 0.0, w("vmax [L_o/s]"), v, "> 0")?;
+            check(v > 0.0, w("vmax", "vmax [L_o/s]"), v, "> 0")?;
         }
         if let Some(v) = m.ft {
-            check((0.0..=1.0).contains(&v), w("ft"), v, "in [0, 1]")?;
+            check((0.0..=1.0).contains(&v), w("ft", "ft"), v, "in [0, 1]")?;
         }
-        for (name, v) in [("tau_act [s]", m.tau_act), ("tau_deact [s]", m.tau_deact)] {
+        for (key, name, v) in [
+            ("tau_act", "tau_act [s]", m.tau_act),
+            ("tau_deact", "tau_deact [s]", m.tau_deact),
+        ] {
             if let Some(v) = v {
-                check(v > 0.0, w(name), v, "> 0")?;
+                check(v > 0.0, w(key, name), v, "> 0")?;
             }
         }
         if let Some(v) = m.tendon_strain {
-            check(v > 0.0, w("tendon_strain"), v, "> 0")?;
+            check(v > 0.0, w("tendon_strain", "tendon_strain"), v, "> 0")?;
         }
         match &m.path {
             PathDesc::MomentArms {
                 length_at_zero,
                 arms,
             } => {
-                finite(w("path length_at_zero"), &[*length_at_zero])?;
+                finite(wp("path length_at_zero"), &[*length_at_zero])?;
                 if arms.is_empty() {
                     return Err(ModelError::invalid(
-                        w("path arms"),
+                        wp("path arms"),
                         "an empty list",
                         "at least one moment arm",
                     ));
@@ -306,7 +348,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 let mut seen = HashSet::new();
                 for a in arms {
                     if !coords.contains(a.coordinate.as_str()) {
-                        return Err(unknown_coord(&a.coordinate, w("path arm")));
+                        return Err(unknown_coord(&a.coordinate, t("path arm")));
                     }
                     if !seen.insert(a.coordinate.as_str()) {
                         return Err(ModelError::Duplicate {
@@ -314,13 +356,13 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                             name: a.coordinate.clone(),
                         });
                     }
-                    finite(w("path arm r"), &[a.r])?;
+                    finite(wp("path arm r"), &[a.r])?;
                 }
             }
             PathDesc::Polynomial(p) => {
                 if p.coordinates.is_empty() || p.terms.is_empty() {
                     return Err(ModelError::invalid(
-                        w("polynomial path"),
+                        wp("polynomial path"),
                         format!(
                             "{} coordinates and {} terms",
                             p.coordinates.len(),
@@ -332,7 +374,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 let mut seen = HashSet::new();
                 for c in &p.coordinates {
                     if !coords.contains(c.as_str()) {
-                        return Err(unknown_coord(c, w("polynomial path")));
+                        return Err(unknown_coord(c, t("polynomial path")));
                     }
                     if !seen.insert(c.as_str()) {
                         return Err(ModelError::Duplicate {
@@ -343,19 +385,19 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 }
                 for (i, t) in p.terms.iter().enumerate() {
                     finite(
-                        w(&format!("polynomial term {i} coefficient")),
+                        wp(&format!("polynomial term {i} coefficient")),
                         &[t.coefficient],
                     )?;
                     if t.exponents.len() != p.coordinates.len() {
                         return Err(ModelError::invalid(
-                            w(&format!("polynomial term {i} exponents")),
+                            wp(&format!("polynomial term {i} exponents")),
                             format!("{} exponents", t.exponents.len()),
                             format!("one per coordinate ({})", p.coordinates.len()),
                         ));
                     }
                     if t.exponents.iter().any(|&e| e > 16) {
                         return Err(ModelError::invalid(
-                            w(&format!("polynomial term {i} exponents")),
+                            wp(&format!("polynomial term {i} exponents")),
                             format!("{:?}", t.exponents),
                             "exponents <= 16",
                         ));
@@ -363,16 +405,16 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                 }
                 if p.display.len() == 1 {
                     return Err(ModelError::invalid(
-                        w("polynomial path display"),
+                        wp("polynomial path display"),
                         "1 point",
                         "none, or at least 2 points (origin and insertion)",
                     ));
                 }
-                check_points(&p.display, "display point", &body_names, d, &w)?;
+                check_points(&p.display, "display point", &body_names, d, &wp)?;
                 if let Some(fit) = &p.fit {
                     if fit.ranges.len() != p.coordinates.len() {
                         return Err(ModelError::invalid(
-                            w("polynomial path fit ranges"),
+                            wp("polynomial path fit ranges"),
                             format!("{} ranges", fit.ranges.len()),
                             format!("one per coordinate ({})", p.coordinates.len()),
                         ));
@@ -380,7 +422,7 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
                     for (c, r) in p.coordinates.iter().zip(&fit.ranges) {
                         if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
                             return Err(ModelError::invalid(
-                                w(&format!("polynomial path fit range of `{c}`")),
+                                wp(&format!("polynomial path fit range of `{c}`")),
                                 format!("[{}, {}]", r[0], r[1]),
                                 "finite min < max",
                             ));
@@ -391,22 +433,23 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
             PathDesc::ViaPoints { points } => {
                 if points.len() < 2 {
                     return Err(ModelError::invalid(
-                        w("via-point path"),
+                        wp("via-point path"),
                         format!("{} points", points.len()),
                         "at least 2 points (origin and insertion)",
                     ));
                 }
-                check_points(points, "path point", &body_names, d, &w)?;
+                check_points(points, "path point", &body_names, d, &wp)?;
             }
         }
     }
 
     // Passive moments.
     let mut passive_seen: HashMap<&str, ()> = HashMap::new();
-    for p in &d.passive {
-        let w = |f: &str| format!("passive moment on `{}`: {f}", p.coordinate);
+    for (pi, p) in d.passive.iter().enumerate() {
+        let t = |f: &str| format!("passive moment on `{}`: {f}", p.coordinate);
+        let w = |key, f: &str| entry(t(f), "passive", pi, key);
         if !coords.contains(p.coordinate.as_str()) {
-            return Err(unknown_coord(&p.coordinate, w("coordinate")));
+            return Err(unknown_coord(&p.coordinate, t("coordinate")));
         }
         if passive_seen.insert(p.coordinate.as_str(), ()).is_some() {
             return Err(ModelError::Duplicate {
@@ -416,47 +459,58 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
         }
         for (side, lim) in [("lower", &p.lower), ("upper", &p.upper)] {
             if let Some(l) = lim {
-                finite(w(&format!("{side} position")), &[l.position])?;
+                finite(w(side, &format!("{side} position")), &[l.position])?;
                 check(
                     l.stiffness > 0.0,
-                    w(&format!("{side} stiffness")),
+                    w(side, &format!("{side} stiffness")),
                     l.stiffness,
                     "> 0",
                 )?;
-                check(l.width > 0.0, w(&format!("{side} width")), l.width, "> 0")?;
+                check(
+                    l.width > 0.0,
+                    w(side, &format!("{side} width")),
+                    l.width,
+                    "> 0",
+                )?;
             }
         }
         if let (Some(lo), Some(up)) = (&p.lower, &p.upper)
             && lo.position >= up.position
         {
             return Err(ModelError::invalid(
-                w("limits"),
+                w("lower", "limits"),
                 format!("lower {} >= upper {}", lo.position, up.position),
                 "lower position < upper position",
             ));
         }
-        check(p.stiffness >= 0.0, w("stiffness"), p.stiffness, ">= 0")?;
-        finite(w("rest"), &[p.rest])?;
-        check(p.damping >= 0.0, w("damping"), p.damping, ">= 0")?;
+        check(
+            p.stiffness >= 0.0,
+            w("stiffness", "stiffness"),
+            p.stiffness,
+            ">= 0",
+        )?;
+        finite(w("rest", "rest"), &[p.rest])?;
+        check(p.damping >= 0.0, w("damping", "damping"), p.damping, ">= 0")?;
     }
 
     // Actuators.
     unique("actuator", d.actuators.iter().map(|a| a.name.as_str()))?;
-    for a in &d.actuators {
-        let w = |f: &str| format!("actuator `{}`: {f}", a.name);
+    for (ai, a) in d.actuators.iter().enumerate() {
+        let t = |f: &str| format!("actuator `{}`: {f}", a.name);
+        let w = |key, f: &str| entry(t(f), "actuator", ai, key);
         if !coords.contains(a.coordinate.as_str()) {
-            return Err(unknown_coord(&a.coordinate, w("coordinate")));
+            return Err(unknown_coord(&a.coordinate, t("coordinate")));
         }
         check(
             a.optimal_force > 0.0,
-            w("optimal_force"),
+            w("optimal_force", "optimal_force"),
             a.optimal_force,
             "> 0",
         )?;
         let [lo, hi] = a.control_range;
         if lo.is_nan() || hi.is_nan() || lo > hi {
             return Err(ModelError::invalid(
-                w("control_range"),
+                w("control_range", "control_range"),
                 format!("[{lo}, {hi}]"),
                 "[min, max] with min <= max",
             ));
@@ -465,28 +519,26 @@ pub(crate) fn validate(d: &ModelDescription) -> Result<(), ModelError> {
 
     // Contacts.
     unique("contact", d.contacts.iter().map(|c| c.name.as_str()))?;
-    for c in &d.contacts {
-        let w = |f: &str| format!("contact `{}`: {f}", c.name);
+    for (ci, c) in d.contacts.iter().enumerate() {
+        let t = |f: &str| format!("contact `{}`: {f}", c.name);
+        let w = |key, f: &str| entry(t(f), "contact", ci, key);
         if !body_names.contains(c.body.as_str()) {
             return Err(ModelError::UnknownName {
                 kind: "body",
                 name: c.body.clone(),
-                context: w("body"),
+                context: t("body"),
                 known: known_list(d.bodies.iter().map(|b| b.name.as_str())),
             });
         }
-        finite(w("location"), &c.location)?;
-        check(c.radius >= 0.0, w("radius"), c.radius, ">= 0")?;
+        finite(w("location", "location"), &c.location)?;
+        check(c.radius >= 0.0, w("radius", "radius"), c.radius, ">= 0")?;
         c.law.validate().map_err(|e| match e {
             ModelError::Invalid {
                 what,
                 found,
                 expected,
-            } => ModelError::Invalid {
-                what: w(&what),
-                found,
-                expected,
-            },
+                ..
+            } => ModelError::invalid(w("law", &what), found, expected),
             other => other,
         })?;
     }

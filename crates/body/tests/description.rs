@@ -4,7 +4,8 @@
 use hilltop_body::fit::{FitSettings, fit_polynomial_path};
 use hilltop_body::sto::StoTable;
 use hilltop_body::{
-    FitError, LoadError, Model, ModelDescription, ModelError, ParseError, PathDesc, StoError,
+    FieldStep, FitError, LoadError, Model, ModelDescription, ModelError, ParseError, PathDesc,
+    StoError,
 };
 
 const BASE: &str = r#"
@@ -42,6 +43,44 @@ fn err(text: &str) -> String {
         Ok(_) => panic!("expected an error for:\n{text}"),
         Err(e) => e.to_string(),
     }
+}
+
+/// Invalid values carry their key path in the file (for locating them by line): nested
+/// coordinates, muscle fields, everything about a path at `path`, and none for the mass matrix.
+#[test]
+fn invalid_values_carry_their_key_path() {
+    use FieldStep::{Index, Key};
+    let at = |text: &str| -> Vec<FieldStep> {
+        let d: ModelDescription = toml::from_str(text).unwrap();
+        match Model::new(d) {
+            Err(ModelError::Invalid { at, .. }) => at,
+            other => panic!("expected an invalid value, got {other:?}"),
+        }
+    };
+    assert_eq!(
+        at(&BASE.replace("name = \"b\"\nmass = 1.0", "name = \"b\"\nmass = -1.0")),
+        [Key("body"), Index(1), Key("mass")]
+    );
+    assert_eq!(
+        at(&BASE.replace("name = \"q2\"", "name = \"q2\"\nrange = [1.0, 0.0]")),
+        [
+            Key("joint"),
+            Index(1),
+            Key("coordinate"),
+            Index(0),
+            Key("range")
+        ]
+    );
+    let poly = format!(
+        "{BASE}[[muscle]]\nname = \"m\"\nf_max = 100.0\nl_opt = 0.1\nl_slack = 0.2\n\
+         [muscle.path]\ntype = \"polynomial\"\ncoordinates = [\"q1\"]\n\
+         terms = [{{ coefficient = 0.3, exponents = [0, 1] }}]\n"
+    );
+    assert_eq!(at(&poly), [Key("muscle"), Index(0), Key("path")]);
+    let massless = BASE
+        .replace("mass = 1.0", "mass = 0.0")
+        .replace("inertia = 0.01", "inertia = 0.0");
+    assert_eq!(at(&massless), []);
 }
 
 #[test]

@@ -1896,7 +1896,15 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
         // A bad value of a body, joint or muscle: at its line and field in the model file
         // (or the inline table), not at `model.file`.
         let at = match &e {
-            hilltop_body::ModelError::Invalid { what: w, .. } => model_field(&desc, w),
+            hilltop_body::ModelError::Invalid { at, .. } if !at.is_empty() => Some(KeyPath(
+                at.iter()
+                    .map(|s| match s {
+                        hilltop_body::FieldStep::Index(i) => Seg::Index(*i),
+                        hilltop_body::FieldStep::Key(k) => Seg::Key(k.to_string()),
+                        _ => Seg::Key(String::new()),
+                    })
+                    .collect(),
+            )),
             _ => None,
         };
         match (at, &model_text) {
@@ -2053,35 +2061,6 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
         body: Arc::new(body),
         muscles,
         origin,
-    })
-}
-
-/// The model-file entry a `ModelError::Invalid` names (`body `thigh`: mass [kg]` ->
-/// `("body", index of thigh, "mass")`).
-fn model_field(d: &ModelDescription, what: &str) -> Option<KeyPath> {
-    let (kind, rest) = what.split_once(" `")?;
-    let (name, rest) = rest.split_once("`: ")?;
-    let field = rest.split_whitespace().next()?;
-    Some(match kind {
-        "body" => key_path!["body", d.bodies.iter().position(|b| b.name == name)?, field],
-        "joint" => key_path![
-            "joint",
-            d.joints.iter().position(|j| j.name == name)?,
-            field
-        ],
-        "muscle" => key_path![
-            "muscle",
-            d.muscles.iter().position(|m| m.name == name)?,
-            field
-        ],
-        "coordinate" => {
-            let (j, c) = d.joints.iter().enumerate().find_map(|(j, jd)| {
-                let c = jd.coordinates.iter().position(|c| c.name == name)?;
-                Some((j, c))
-            })?;
-            key_path!["joint", j, "coordinate", c, field]
-        }
-        _ => return None,
     })
 }
 
