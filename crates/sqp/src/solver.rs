@@ -66,6 +66,9 @@ pub(crate) struct Work {
     /// The predicted active set while the active-set solve tries its models.
     pub xa_keep: Vec<i8>,
     pub ca_keep: Vec<i8>,
+    /// Least-squares multipliers: variables left out of the fit, rows fitted.
+    pub lsq_out: Vec<bool>,
+    pub lsq_rows: Vec<bool>,
     /// BFGS: previous gradient of the Lagrangian and step.
     pub gl_old: Vec<f64>,
     pub s_bfgs: Vec<f64>,
@@ -236,6 +239,8 @@ impl<N: Nlp> SqpSolver<N> {
             qa: vec![0.0; n],
             xa_keep: vec![0; n],
             ca_keep: vec![0; m],
+            lsq_out: vec![false; n],
+            lsq_rows: vec![false; m],
             gl_old: vec![0.0; n],
             s_bfgs: vec![0.0; n],
         };

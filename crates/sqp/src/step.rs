@@ -1042,22 +1042,31 @@ impl<N: Nlp> SqpSolver<N> {
     /// multipliers absorb the rest), from one LDL' of `[I J_E'; J_E 0]`. Rejected (zeros kept)
     /// if `||lambda||_inf > 1e3` (IPOPT's `constr_mult_init_max`) or the solve is inaccurate.
     pub(crate) fn least_squares_multipliers(&mut self, run: &mut Run) {
-        let ca = std::mem::take(&mut self.act.ca);
-        self.least_squares_multipliers_with(run, |_, x, xl, xu| x <= xl || x >= xu, |i| ca[i] == 2);
-        self.act.ca = ca;
+        let mut out = std::mem::take(&mut self.w.lsq_out);
+        let mut rows = std::mem::take(&mut self.w.lsq_rows);
+        let (x, sb) = (&self.w.x, &self.scaled);
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = x[j] <= sb.xl[j] || x[j] >= sb.xu[j];
+        }
+        for (r, &a) in rows.iter_mut().zip(&self.act.ca) {
+            *r = a == 2;
+        }
+        self.least_squares_multipliers_with(run, &out, &rows);
+        self.w.lsq_out = out;
+        self.w.lsq_rows = rows;
     }
 
     /// [`Self::least_squares_multipliers`] with the variables left out of the fit (those
-    /// whose bound multipliers absorb their part) chosen by `at_bound(j, x_j, xl_j, xu_j)`
-    /// and the rows whose multipliers are fitted by `fitted_row(i)` (the others get 0).
+    /// whose bound multipliers absorb their part) marked in `left_out` and the rows whose
+    /// multipliers are fitted in `fitted` (the others get 0).
     fn least_squares_multipliers_with(
         &mut self,
         run: &mut Run,
-        at_bound: impl Fn(usize, f64, f64, f64) -> bool,
-        fitted_row: impl Fn(usize) -> bool,
+        left_out: &[bool],
+        fitted: &[bool],
     ) {
         let (n, m) = (self.n, self.m);
-        if m == 0 || !(0..m).any(&fitted_row) {
+        if m == 0 || !fitted.contains(&true) {
             return;
         }
         if self.active.is_none() {
@@ -1065,9 +1074,8 @@ impl<N: Nlp> SqpSolver<N> {
         }
         let a = self.active.as_mut().expect("active set");
         a.factored = false;
-        let sb = &self.scaled;
-        let x = &self.w.x;
-        let at_bound = |j: usize| at_bound(j, x[j], sb.xl[j], sb.xu[j]);
+        let at_bound = |j: usize| left_out[j];
+        let fitted_row = |i: usize| fitted[i];
         a.vals.fill(0.0);
         for j in 0..n {
             a.vals[a.p_pos[self.hess.p_diag[j]]] = 1.0;
@@ -1152,7 +1160,7 @@ impl<N: Nlp> SqpSolver<N> {
         let mut r = vec![0.0; n];
         for _ in 0..PASSES {
             self.w.lam.fill(0.0);
-            self.least_squares_multipliers_with(run, |j, _, _, _| out[j], |i| fitted[i]);
+            self.least_squares_multipliers_with(run, &out, &fitted);
             let mut changed = false;
             for i in 0..m {
                 let l = self.w.lam[i];
