@@ -1,10 +1,9 @@
 //! `hilltop import`: an OpenSim `.osim` model to a Hilltop model file (hilltop-osim does the
 //! work; this is the command-line shell: arguments, printing, writing).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use hilltop_osim::{ImportSettings, OsimError, Plane};
 
@@ -24,16 +23,16 @@ pub struct ImportArgs {
     #[arg(long, value_name = "PLANE", value_parser = ["sagittal"], conflicts_with = "keep")]
     pub plane: Option<String>,
     /// Lock a coordinate at a value (rad or m), e.g. `--lock lumbar=0.17`; repeatable.
-    #[arg(long, value_name = "NAME=VALUE")]
-    pub lock: Vec<String>,
+    #[arg(long, value_name = "NAME=VALUE", value_parser = name_value)]
+    pub lock: Vec<(String, f64)>,
     /// Override a coordinate's range (also the fit range of polynomial paths), e.g.
     /// `--range knee_angle_r=-1.4,0.15`; repeatable.
-    #[arg(long, value_name = "NAME=MIN,MAX")]
-    pub range: Vec<String>,
+    #[arg(long, value_name = "NAME=MIN,MAX", value_parser = name_range)]
+    pub range: Vec<(String, [f64; 2])>,
     /// Set a kept coordinate's default value (rad or m), e.g. `--default pelvis_ty=0.946`;
     /// repeatable. Only the written default changes (merging and fits use the source's pose).
-    #[arg(long = "default", value_name = "NAME=VALUE")]
-    pub defaults: Vec<String>,
+    #[arg(long = "default", value_name = "NAME=VALUE", value_parser = name_value)]
+    pub defaults: Vec<(String, f64)>,
     /// Fail on any warning (unsupported or dropped elements).
     #[arg(long)]
     pub strict: bool,
@@ -45,62 +44,49 @@ pub struct ImportArgs {
     pub quiet: bool,
 }
 
-fn parse_value(s: &str, what: &str) -> Result<f64> {
+/// A finite number (clap value parsers: a bad value is a command-line error, exit 2).
+fn number(s: &str) -> Result<f64, String> {
     s.trim()
         .parse::<f64>()
         .ok()
         .filter(|v| v.is_finite())
-        .with_context(|| format!("{what}: `{s}` is not a number"))
+        .ok_or_else(|| format!("`{s}` is not a finite number"))
 }
 
-/// `NAME=VALUE` arguments of `flag` as a map.
-fn name_values(args: &[String], flag: &str) -> Result<BTreeMap<String, f64>> {
-    let mut out = BTreeMap::new();
-    for a in args {
-        let Some((n, v)) = a.split_once('=') else {
-            bail!("{flag} {a}: expected NAME=VALUE");
-        };
-        out.insert(
-            n.trim().to_string(),
-            parse_value(v, &format!("{flag} {a}"))?,
-        );
-    }
-    Ok(out)
+/// `NAME=VALUE`.
+fn name_value(s: &str) -> Result<(String, f64), String> {
+    let (n, v) = s
+        .split_once('=')
+        .ok_or_else(|| "expected NAME=VALUE".to_string())?;
+    Ok((n.trim().to_string(), number(v)?))
+}
+
+/// `NAME=MIN,MAX`.
+fn name_range(s: &str) -> Result<(String, [f64; 2]), String> {
+    let (n, lo, hi) = s
+        .split_once('=')
+        .and_then(|(n, v)| v.split_once(',').map(|(lo, hi)| (n, lo, hi)))
+        .ok_or_else(|| "expected NAME=MIN,MAX".to_string())?;
+    Ok((n.trim().to_string(), [number(lo)?, number(hi)?]))
 }
 
 /// Settings from the command line.
-pub fn settings(a: &ImportArgs) -> Result<ImportSettings> {
-    let lock = name_values(&a.lock, "--lock")?;
-    let defaults = name_values(&a.defaults, "--default")?;
-    let mut ranges = BTreeMap::new();
-    for r in &a.range {
-        let parsed = r
-            .split_once('=')
-            .and_then(|(n, v)| v.split_once(',').map(|(lo, hi)| (n, lo, hi)));
-        let Some((n, lo, hi)) = parsed else {
-            bail!("--range {r}: expected NAME=MIN,MAX");
-        };
-        let what = format!("--range {r}");
-        ranges.insert(
-            n.trim().to_string(),
-            [parse_value(lo, &what)?, parse_value(hi, &what)?],
-        );
-    }
-    Ok(ImportSettings {
+pub fn settings(a: &ImportArgs) -> ImportSettings {
+    ImportSettings {
         keep: a.keep.clone(),
         plane: a.plane.as_ref().map(|_| Plane::Sagittal),
-        lock,
-        ranges,
-        defaults,
+        lock: a.lock.iter().cloned().collect(),
+        ranges: a.range.iter().cloned().collect(),
+        defaults: a.defaults.iter().cloned().collect(),
         strict: a.strict,
         name: a.name.clone(),
         ..Default::default()
-    })
+    }
 }
 
 /// Runs `hilltop import`.
 pub fn run_command(a: &ImportArgs) -> Result<()> {
-    let s = settings(a)?;
+    let s = settings(a);
     let shown = a.file.display().to_string();
     let input =
         |m: String| crate::exit::Failure::from(hilltop_problem::Diagnostic::file(&shown, m));

@@ -133,3 +133,52 @@ fn bad_osim_exits_3_with_the_line() {
         "{stderr}"
     );
 }
+
+/// Malformed option values are command-line errors (exit 2, clap's message naming the option);
+/// a well-formed `--default` of a locked coordinate is bad input (exit 3) naming it.
+#[test]
+fn bad_option_values_exit_2_and_settings_errors_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.toml");
+    let o = out.to_str().unwrap();
+    let osim = "problems/data/gait2d/2D_gait.osim";
+    for (args, needle) in [
+        (
+            vec!["--lock", "lumbar"],
+            "'--lock <NAME=VALUE>': expected NAME=VALUE",
+        ),
+        (
+            vec!["--default", "pelvis_ty=high"],
+            "`high` is not a finite number",
+        ),
+        (
+            vec!["--range", "knee_angle_r=-1.4"],
+            "'--range <NAME=MIN,MAX>': expected NAME=MIN,MAX",
+        ),
+    ] {
+        let mut a = vec!["import", osim, "-o", o];
+        a.extend_from_slice(&args);
+        let (code, _, stderr) = hilltop(&a, &root());
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
+    let (code, _, stderr) = hilltop(
+        &[
+            "import",
+            osim,
+            "-o",
+            o,
+            "--lock",
+            "lumbar=0.1",
+            "--default",
+            "lumbar=0.2",
+        ],
+        &root(),
+    );
+    assert_eq!(code, 3, "{stderr}");
+    assert!(
+        stderr.contains("`lumbar` is not a kept coordinate"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}
