@@ -1074,28 +1074,26 @@ impl<N: Nlp> SqpSolver<N> {
         }
         let a = self.active.as_mut().expect("active set");
         a.factored = false;
-        let at_bound = |j: usize| left_out[j];
-        let fitted_row = |i: usize| fitted[i];
         a.vals.fill(0.0);
         for j in 0..n {
             a.vals[a.p_pos[self.hess.p_diag[j]]] = 1.0;
         }
         for j in 0..n {
-            if at_bound(j) {
+            if left_out[j] {
                 continue;
             }
             for k in self.jp.colptr[j]..self.jp.colptr[j + 1] {
-                if fitted_row(self.jp.rowval[k]) {
+                if fitted[self.jp.rowval[k]] {
                     a.vals[a.j_pos[k]] = self.w.jv[k];
                 }
             }
         }
         for i in 0..m {
-            a.vals[a.c_diag[i]] = if fitted_row(i) { 0.0 } else { -1.0 };
+            a.vals[a.c_diag[i]] = if fitted[i] { 0.0 } else { -1.0 };
         }
         a.fvals.copy_from_slice(&a.vals);
         for i in 0..m {
-            if fitted_row(i) {
+            if fitted[i] {
                 a.fvals[a.c_diag[i]] = -FACE_EPS;
             }
         }
@@ -1104,7 +1102,7 @@ impl<N: Nlp> SqpSolver<N> {
             return;
         }
         for j in 0..n {
-            a.rhs[j] = if at_bound(j) { 0.0 } else { -self.w.g[j] };
+            a.rhs[j] = if left_out[j] { 0.0 } else { -self.w.g[j] };
         }
         a.rhs[n..].fill(0.0);
         a.sol.copy_from_slice(&a.rhs);
