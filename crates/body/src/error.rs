@@ -87,9 +87,8 @@ pub enum ModelError {
     Tree(String),
 }
 
-/// One step of a key path in a model file's TOML.
+/// One step of a key path in a model file's TOML (a path has nothing else: keys and indices).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
 pub enum FieldStep {
     /// A table key (`body`, `mass`).
     Key(&'static str),

@@ -1901,7 +1901,6 @@ fn resolve_model(cx: &mut Ctx, file: &ProblemFile) -> R<ResolvedModel> {
                     .map(|s| match s {
                         hilltop_body::FieldStep::Index(i) => Seg::Index(*i),
                         hilltop_body::FieldStep::Key(k) => Seg::Key(k.to_string()),
-                        _ => Seg::Key(String::new()),
                     })
                     .collect(),
             )),
