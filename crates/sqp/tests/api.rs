@@ -11,7 +11,7 @@ use common::scalable::ChainedRosenbrock;
 use common::{DenseNlp, INF, kkt_check};
 use hilltop_sqp::{
     CscPattern, EvalError, HessianStrategy, IterationInfo, IterationPrinter, Multipliers, Nlp,
-    QpLinearSolver, SqpError, SqpSettings, SqpSolver, SqpStatus,
+    QpLinearSolver, SqpError, SqpSettings, SqpSolution, SqpSolver, SqpStatus,
 };
 use num_dual::DualNum;
 
@@ -685,16 +685,21 @@ impl<N: Nlp> Nlp for SetsFlag<N> {
     }
 }
 
+/// HS071 from its start with the solver's cancel flag set by the NLP at `trigger`.
+fn solve_cancelled_at(trigger: Trigger) -> SqpSolution {
+    let flag = Arc::new(AtomicBool::new(false));
+    let nlp = SetsFlag::new(hs071(), &flag, trigger);
+    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
+    s.set_cancel_flag(flag);
+    s.solve(&HS071_X0, None).unwrap()
+}
+
 #[test]
 fn cancel_flag_stops_inside_a_qp_solve() {
     // Set between the iteration's checkpoint and its QP: only Clarabel's per-iteration
     // callback can see it before the QP ends (without it the solve would stop one iteration
     // later, at the next checkpoint, with the checkpoint's message).
-    let flag = Arc::new(AtomicBool::new(false));
-    let nlp = SetsFlag::new(hs071(), &flag, Trigger::Hessian);
-    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
-    s.set_cancel_flag(flag.clone());
-    let sol = s.solve(&HS071_X0, None).unwrap();
+    let sol = solve_cancelled_at(Trigger::Hessian);
     assert_eq!(sol.status, SqpStatus::UserStop);
     assert!(
         sol.diagnostics.message.contains("during a QP solve"),
@@ -712,11 +717,7 @@ fn cancel_flag_stops_inside_a_qp_solve() {
 /// from the half-filled Jacobian: it is reported as NaN (unknown), not as a number.
 #[test]
 fn cancel_inside_a_jacobian_evaluation_reports_no_kkt_error() {
-    let flag = Arc::new(AtomicBool::new(false));
-    let nlp = SetsFlag::new(hs071(), &flag, Trigger::SecondJacobian);
-    let mut s = SqpSolver::new(nlp, SqpSettings::default()).unwrap();
-    s.set_cancel_flag(flag.clone());
-    let sol = s.solve(&HS071_X0, None).unwrap();
+    let sol = solve_cancelled_at(Trigger::SecondJacobian);
     assert_eq!(sol.status, SqpStatus::UserStop);
     assert_eq!(sol.stats.iterations, 1, "{:?}", sol.stats);
     assert!(sol.kkt.overall.is_nan(), "{:?}", sol.kkt);
