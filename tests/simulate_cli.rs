@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{hilltop, root};
+use common::{hilltop, root, solve_quiet};
 
 use serde_json::Value;
 
@@ -156,18 +156,7 @@ fn from_solution_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let problem = pendulum_variant(dir.path(), "midpoint");
     let sol = dir.path().join("sol");
-    let (code, out, err) = hilltop(
-        &[
-            "solve",
-            problem.to_str().unwrap(),
-            "-q",
-            "-o",
-            sol.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert_eq!(code, 0, "{out}{err}");
-    let s = json(&sol.join("summary.json"));
+    let (_, s) = solve_quiet(&problem, &sol, dir.path());
     let re = &s["resimulation"];
     assert_eq!(re["status"], "within_thresholds", "{re}");
     assert_eq!(re["integrator"], "radau5");
